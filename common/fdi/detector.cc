@@ -1,0 +1,57 @@
+#include "common/fdi/detector.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace rfdi {
+
+Detector::Detector(const RobotModel& model, DetectorParams params)
+    : model_(model), p_(std::move(params)), n_(model.dof()) {
+  if (p_.mu.size() != n_) throw std::invalid_argument("detector: mu needs one value per joint");
+  if (p_.beta <= 0 || p_.dt <= 0) throw std::invalid_argument("detector: beta and dt must be > 0");
+  const double h = p_.dt, b = p_.beta;
+  a_ = std::exp(-b * h);
+  g0_ = (1.0 - a_) / b;                                  // int_0^h e^{-b(h-s)} ds
+  c1_ = g0_ - (1.0 - a_ * (1.0 + b * h)) / (b * b * h);  // int_0^h e^{-b(h-s)} s/h ds
+  c0_ = g0_ - c1_;
+  r_.eps = r_.dead_zone = x_ = s_prev_ = Vec::Zero(n_);
+}
+
+// The smooth part of the filter input: -N + M' q' + beta M q'.
+void Detector::smooth_input(const JointSample& s, Vec& out) const {
+  Mat M, dM;
+  Vec N;
+  model_.mass_matrix(s.q, M);
+  model_.mass_matrix_dot(s.q, s.dq, dM);
+  model_.nonlinear_effects(s.q, s.dq, N);
+  out.noalias() = dM * s.dq;
+  out.noalias() += p_.beta * M * s.dq;
+  out -= N;
+}
+
+const DetectorResult& Detector::step(const JointSample& s) {
+  Vec sk;
+  smooth_input(s, sk);
+  Mat M;
+  model_.mass_matrix(s.q, M);
+  if (!started_) {
+    x_.noalias() = p_.alpha * M * s.dq;  // x(0) = alpha M(q0) q0'
+    started_ = true;
+  } else {
+    x_ = a_ * x_ + p_.alpha * (g0_ * s.tau_applied + c0_ * s_prev_ + c1_ * sk);
+  }
+  s_prev_ = sk;
+  r_.eps = x_;
+  r_.eps.noalias() -= p_.alpha * M * s.dq;
+  r_.k = s.k;
+  for (int i = 0; i < n_; ++i) {
+    const double e = std::abs(r_.eps[i]);
+    r_.dead_zone[i] = e > p_.mu[i] ? e : 0.0;  // eq. (28)
+    above_[i] = r_.dead_zone[i] > 0.0 ? above_[i] + 1 : 0;
+    r_.new_detection[i] = !r_.detected[i] && above_[i] >= p_.persistence;
+    if (r_.new_detection[i]) r_.detected[i] = true;
+  }
+  return r_;
+}
+
+}  // namespace rfdi

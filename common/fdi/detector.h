@@ -1,0 +1,65 @@
+// Fault detection by the prediction-error residual of the seed's reference [3], with the seed's
+// dead-zone thresholds (eq. 28) and filter parameters (eq. 29). DESIGN.md section 2:
+//
+//   eps = F[tau - M(q) q'' - N(q, q')],   F(s) = alpha / (s + beta),
+//
+// computed without acceleration through the momentum p = M q' (M q'' = p' - M' q'):
+//
+//   x' = -beta x + alpha (tau - N + M' q' + beta M q'),   eps = x - alpha M q',
+//   x(0) = alpha M(q0) q0'.
+//
+// With an exact model eps = F[zeta]: each joint's residual sees only its own fault.
+// Discretization: the torque is held over each step (exact zero-order hold); the smooth part of
+// the input is interpolated linearly between samples (exact first-order hold), so the only
+// discretization error is that of the linear interpolation, O(dt^2).
+//
+// Dead zone, eq. (28): D[eps_i] = |eps_i| if |eps_i| > mu_i, else 0. A joint is detected when
+// D[eps_i] > 0 for `persistence` consecutive samples; the detection is latched.
+//
+// step() allocates nothing.
+#pragma once
+
+#include "common/model/robot_model.h"
+#include "common/util/samples.h"
+
+namespace rfdi {
+
+struct DetectorParams {
+  double dt = 0.001;
+  double alpha = 1.0;
+  double beta = 150.0;
+  Vec mu;              // N*m [per joint]
+  int persistence = 1;
+};
+
+struct DetectorResult {
+  int64_t k = 0;
+  Vec eps;             // residual, N*m
+  Vec dead_zone;       // D[eps], N*m
+  JointMask detected{};      // latched
+  JointMask new_detection{};  // detected at this step
+};
+
+class Detector {
+ public:
+  Detector(const RobotModel& model, DetectorParams params);
+
+  // Feeds sample k (its tau_applied is the torque over [k-1, k]). The first sample initializes.
+  const DetectorResult& step(const JointSample& s);
+  [[nodiscard]] const DetectorResult& result() const { return r_; }
+  [[nodiscard]] const DetectorParams& params() const { return p_; }
+
+ private:
+  void smooth_input(const JointSample& s, Vec& out) const;
+
+  const RobotModel& model_;
+  DetectorParams p_;
+  int n_;
+  bool started_ = false;
+  double a_, g0_, c0_, c1_;
+  Vec x_, s_prev_;
+  std::array<int, kMaxJoints> above_{};
+  DetectorResult r_;
+};
+
+}  // namespace rfdi

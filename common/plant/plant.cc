@@ -1,0 +1,246 @@
+#include "common/plant/plant.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace rfdi {
+namespace {
+
+// Solves M x = b with the joints in `held` constrained to x_i = 0: their rows and columns are
+// replaced by the identity and their right-hand side by 0, which leaves the free rows exact.
+void solve_constrained(Mat M, Vec b, const JointMask& held, Vec& x) {
+  const Eigen::Index n = M.rows();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (!held[i]) continue;
+    M.row(i).setZero();
+    M.col(i).setZero();
+    M(i, i) = 1.0;
+    b[i] = 0.0;
+  }
+  x = M.llt().solve(b);
+}
+
+}  // namespace
+
+Plant::Plant(std::unique_ptr<RobotModel> truth, PlantParams params)
+    : robot_(std::move(truth)), p_(std::move(params)), n_(robot_->dof()), rng_(p_.seed) {
+  auto need = [&](const Vec& v, const char* what) {
+    if (v.size() != n_) {
+      throw std::invalid_argument(std::string("plant: ") + what + " has " +
+                                  std::to_string(v.size()) + " values, expected " +
+                                  std::to_string(n_));
+    }
+  };
+  need(p_.q0, "q0");
+  need(p_.dq0, "dq0");
+  need(p_.brake.max_torque, "brake.max_torque");
+  if (!p_.sensors.ideal) {
+    need(p_.sensors.quantum, "sensor quantum");
+    need(p_.sensors.noise_std, "sensor noise");
+  }
+  if (p_.dt <= 0 || p_.substeps < 1) throw std::invalid_argument("plant: dt and substeps > 0");
+  for (const auto& f : p_.faults) {
+    if (f.joint < 0 || f.joint >= n_) throw std::invalid_argument("plant: fault joint out of range");
+    onset_step_.push_back(std::llround(f.onset_s / p_.dt));
+  }
+  q_ = p_.q0;
+  dq_ = p_.dq0;
+  tau_cmd_ = Vec::Zero(n_);
+  for (Deriv* d : {&k1_, &k2_, &k3_, &k4_}) {
+    d->dq = d->ddq = d->zeta = d->brake = Vec::Zero(n_);
+  }
+  // Bilinear-transform Butterworth low-pass, prewarped at the cut-off.
+  const double K = std::tan(M_PI * p_.sensors.velocity_cutoff_hz * p_.dt);
+  const double norm = 1.0 / (1.0 + std::sqrt(2.0) * K + K * K);
+  b0_ = K * K * norm;
+  b1_ = 2.0 * b0_;
+  b2_ = b0_;
+  a1_ = 2.0 * (K * K - 1.0) * norm;
+  a2_ = (1.0 - std::sqrt(2.0) * K + K * K) * norm;
+  vx1_ = vx2_ = vy1_ = vy2_ = p_.dq0;  // start the filter in steady state on the true velocity
+
+  sample_.tau_applied = Vec::Zero(n_);
+  truth_.zeta = truth_.zeta_bar = truth_.brake_torque = Vec::Zero(n_);
+  update_holds(false);
+  measure(/*first=*/true);
+  compute_truth_state();
+}
+
+void Plant::actuator_torque(double t, Vec& tau_act) const {
+  tau_act = tau_cmd_;
+  for (int i = 0; i < n_; ++i) {
+    if (power_off_[i]) {
+      tau_act[i] = 0.0;
+      continue;
+    }
+    const FaultSpec* f = joint_fault_[i];
+    if (f == nullptr) continue;
+    switch (f->type) {
+      case FaultType::kFreeSwinging: tau_act[i] = 0.0; break;
+      case FaultType::kRamp: tau_act[i] = f->slope * (t - f->onset_s); break;
+      case FaultType::kSaturated:
+        tau_act[i] = std::clamp(tau_cmd_[i], -f->tau_max, f->tau_max);
+        break;
+      case FaultType::kLocked: break;  // the actuator works; the joint does not move
+    }
+  }
+}
+
+void Plant::derivative(double t, const Vec& q, const Vec& dq, Deriv& out) const {
+  Mat M;
+  Vec N, tau_act, rhs;
+  robot_->mass_matrix(q, M);
+  robot_->nonlinear_effects(q, dq, N);
+  actuator_torque(t, tau_act);
+  for (int i = 0; i < n_; ++i) {
+    out.brake[i] = brake_cmd_[i] && !held_[i]
+                       ? -std::clamp(p_.brake.damping * dq[i], -p_.brake.max_torque[i],
+                                     p_.brake.max_torque[i])
+                       : 0.0;
+  }
+  rhs = tau_act + out.brake - N;
+  solve_constrained(M, rhs, held_, out.ddq);
+  out.dq = dq;
+  out.zeta = tau_cmd_ - tau_act;
+  Vec consumed;
+  consumed.noalias() = M * out.ddq;
+  consumed += N;
+  for (int i = 0; i < n_; ++i) {
+    if (!held_[i]) continue;
+    // Eq. (5): a locked joint's fault is whatever the lock takes; a brake's hold is the brake's.
+    if (locked_[i]) {
+      out.zeta[i] = tau_cmd_[i] - consumed[i];
+    } else {
+      out.brake[i] = consumed[i] - tau_act[i];
+    }
+  }
+}
+
+// Stops joint i dead. The impulse acts on joint i alone, so (with the held joints fixed) the
+// velocity change is dq' = -dq_i * Minv e_i / Minv_ii.
+void Plant::hold_joint(int i) {
+  if (held_[i]) return;
+  Mat M;
+  robot_->mass_matrix(q_, M);
+  Vec e = Vec::Zero(n_), col;
+  e[i] = 1.0;
+  solve_constrained(M, e, held_, col);
+  dq_ -= dq_[i] / col[i] * col;
+  dq_[i] = 0.0;
+  held_[i] = true;
+}
+
+void Plant::update_holds(bool after_substep) {
+  // Active faults for this step: the latest fault whose onset step has come, per joint.
+  if (!after_substep) {
+    joint_fault_.fill(nullptr);
+    fault_active_.fill(false);
+    std::array<int64_t, kMaxJoints> latest{};
+    for (size_t f = 0; f < p_.faults.size(); ++f) {
+      if (k_ < onset_step_[f]) continue;
+      const int j = p_.faults[f].joint;
+      if (joint_fault_[j] == nullptr || onset_step_[f] >= latest[j]) {
+        joint_fault_[j] = &p_.faults[f];
+        latest[j] = onset_step_[f];
+      }
+      fault_active_[j] = true;
+    }
+    for (int i = 0; i < n_; ++i) {
+      const bool lock = joint_fault_[i] != nullptr && joint_fault_[i]->type == FaultType::kLocked;
+      if (lock && !locked_[i]) {
+        locked_[i] = true;
+        hold_joint(i);
+      }
+      if (!lock) locked_[i] = false;
+      if (held_[i] && !locked_[i] && !brake_cmd_[i]) held_[i] = false;  // brake released
+    }
+  }
+  for (int i = 0; i < n_; ++i) {
+    if (brake_cmd_[i] && !held_[i] && std::abs(dq_[i]) < p_.brake.hold_speed) hold_joint(i);
+  }
+}
+
+void Plant::step(const TorqueCommand& cmd) {
+  tau_cmd_ = cmd.tau;
+  for (int i = 0; i < n_; ++i) {
+    brake_cmd_[i] = cmd.brake[i];
+    power_off_[i] = cmd.power_off[i];
+  }
+  update_holds(false);
+
+  const double h = p_.dt / p_.substeps;
+  double t = k_ * p_.dt;
+  Vec zeta_sum = Vec::Zero(n_), brake_sum = Vec::Zero(n_);
+  for (int s = 0; s < p_.substeps; ++s) {
+    derivative(t, q_, dq_, k1_);
+    derivative(t + 0.5 * h, q_ + 0.5 * h * k1_.dq, dq_ + 0.5 * h * k1_.ddq, k2_);
+    derivative(t + 0.5 * h, q_ + 0.5 * h * k2_.dq, dq_ + 0.5 * h * k2_.ddq, k3_);
+    derivative(t + h, q_ + h * k3_.dq, dq_ + h * k3_.ddq, k4_);
+    q_ += h / 6.0 * (k1_.dq + 2.0 * k2_.dq + 2.0 * k3_.dq + k4_.dq);
+    dq_ += h / 6.0 * (k1_.ddq + 2.0 * k2_.ddq + 2.0 * k3_.ddq + k4_.ddq);
+    zeta_sum += k1_.zeta + 2.0 * k2_.zeta + 2.0 * k3_.zeta + k4_.zeta;
+    brake_sum += k1_.brake + 2.0 * k2_.brake + 2.0 * k3_.brake + k4_.brake;
+    for (int i = 0; i < n_; ++i) {
+      if (held_[i]) dq_[i] = 0.0;  // exact, not merely to integration accuracy
+    }
+    t += h;
+    update_holds(true);
+  }
+  ++k_;
+  truth_.zeta = zeta_sum / (6.0 * p_.substeps);
+  truth_.brake_torque = brake_sum / (6.0 * p_.substeps);
+  sample_.tau_applied = tau_cmd_;
+  measure(/*first=*/false);
+  compute_truth_state();
+}
+
+void Plant::measure(bool first) {
+  sample_.k = k_;
+  sample_.t = k_ * p_.dt;
+  if (p_.sensors.ideal) {
+    sample_.q = q_;
+    sample_.dq = dq_;
+    return;
+  }
+  sample_.q.resize(n_);
+  sample_.dq.resize(n_);
+  for (int i = 0; i < n_; ++i) {
+    double qm = q_[i];
+    if (p_.sensors.noise_std[i] > 0) qm += p_.sensors.noise_std[i] * normal_(rng_);
+    const double qu = p_.sensors.quantum[i];
+    if (qu > 0) qm = qu * std::round(qm / qu);
+    sample_.q[i] = qm;
+    if (first) {
+      sample_.dq[i] = dq_[i];  // the filter starts in steady state
+      continue;
+    }
+    // Filtered backward difference.
+    const double x = (qm - q_meas_prev_[i]) / p_.dt;
+    const double y = b0_ * x + b1_ * vx1_[i] + b2_ * vx2_[i] - a1_ * vy1_[i] - a2_ * vy2_[i];
+    vx2_[i] = vx1_[i];
+    vx1_[i] = x;
+    vy2_[i] = vy1_[i];
+    vy1_[i] = y;
+    sample_.dq[i] = y;
+  }
+  q_meas_prev_ = sample_.q;
+}
+
+void Plant::compute_truth_state() {
+  truth_.k = k_;
+  truth_.t = k_ * p_.dt;
+  truth_.q = q_;
+  truth_.dq = dq_;
+  Deriv d = k1_;
+  derivative(truth_.t, q_, dq_, d);
+  truth_.ddq = d.ddq;
+  Mat M;
+  robot_->mass_matrix(q_, M);
+  truth_.zeta_bar = M.llt().solve(truth_.zeta);
+  truth_.fault_active = fault_active_;
+  truth_.held = held_;
+}
+
+}  // namespace rfdi

@@ -1,0 +1,109 @@
+// The simulated robot: true dynamics, actuator faults, brakes and sensors (DESIGN.md section 2).
+//
+// Integrates M q'' + N(q, q') = tau_act + tau_brake with RK4 sub-steps inside each control step,
+// the command held constant over the step. The true robot is its own RobotModel (it may differ
+// from the estimators' model and uses smooth Coulomb friction). Time is an argument: the plant
+// never reads a clock; step k is at t = k * dt.
+//
+// Faults (seed eq. 6, with the ramp started at its onset):
+//   free-swinging  tau_act = 0
+//   ramp           tau_act = slope * (t - onset)
+//   saturated      tau_act = clamp(tau, -tau_max, tau_max)
+//   locked         the joint stops dead at the onset (an impulsive stop that conserves the other
+//                  joints' momentum) and is held; zeta = tau - [M q'' + N] (seed eq. 5).
+// The true zeta = tau - tau_act is reported on the truth, averaged over each step.
+//
+// Brakes: an engaged brake applies -clamp(damping * q', +-max_torque) and, once the joint is
+// slower than hold_speed, holds it still until released. A joint whose actuator is powered off
+// delivers no torque, whatever its fault.
+//
+// Sensors: encoder quantization (2 pi / (counts * gear ratio) per count), optional Gaussian noise
+// in counts, velocity by backward difference filtered by a 2nd-order Butterworth low-pass; or
+// `ideal`: the exact true state. All randomness comes from one seeded generator.
+//
+// step() allocates nothing; construction throws std::invalid_argument on bad parameters.
+#pragma once
+
+#include <memory>
+#include <random>
+#include <vector>
+
+#include "common/model/robot_model.h"
+#include "common/plant/fault.h"
+#include "common/util/samples.h"
+
+namespace rfdi {
+
+struct SensorParams {
+  bool ideal = false;
+  Vec quantum;            // rad per count [per joint]; 0 = no quantization
+  Vec noise_std;          // rad [per joint]
+  double velocity_cutoff_hz = 25.0;
+};
+
+struct BrakeParams {
+  Vec max_torque;         // N*m [per joint]
+  double damping = 200.0; // N*m*s/rad
+  double hold_speed = 0.002;
+};
+
+struct PlantParams {
+  double dt = 0.001;
+  int substeps = 4;
+  Vec q0, dq0;
+  BrakeParams brake;
+  SensorParams sensors;
+  std::vector<FaultSpec> faults;
+  uint64_t seed = 1;
+};
+
+class Plant {
+ public:
+  // `truth` is the true robot (already scaled by any mismatch, with its Coulomb model set).
+  Plant(std::unique_ptr<RobotModel> truth, PlantParams params);
+
+  [[nodiscard]] int dof() const { return n_; }
+  // The sample of the current step k (what the state topic carries).
+  [[nodiscard]] const JointSample& sample() const { return sample_; }
+  [[nodiscard]] const PlantTruth& truth() const { return truth_; }
+  [[nodiscard]] int64_t step_index() const { return k_; }
+
+  // Applies `cmd` over [k, k+1] and advances to step k+1. Called every step, no allocation.
+  void step(const TorqueCommand& cmd);
+
+ private:
+  struct Deriv {
+    Vec dq, ddq, zeta, brake;
+  };
+  void derivative(double t, const Vec& q, const Vec& dq, Deriv& out) const;
+  void actuator_torque(double t, Vec& tau_act) const;
+  void hold_joint(int i);
+  void update_holds(bool after_substep);
+  void measure(bool first);
+  void compute_truth_state();
+
+  std::unique_ptr<RobotModel> robot_;
+  PlantParams p_;
+  int n_;
+  int64_t k_ = 0;
+  Vec q_, dq_;
+  // Per step: the command in force and which faults are active.
+  Vec tau_cmd_;
+  JointMask brake_cmd_{}, power_off_{}, fault_active_{}, held_{}, locked_{};
+  std::array<const FaultSpec*, kMaxJoints> joint_fault_{};  // the active fault of each joint
+  std::vector<int64_t> onset_step_;
+
+  // Sensors.
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> normal_{0.0, 1.0};
+  Vec q_meas_prev_;
+  Vec vx1_, vx2_, vy1_, vy2_;  // biquad state per joint
+  double b0_ = 0, b1_ = 0, b2_ = 0, a1_ = 0, a2_ = 0;
+
+  JointSample sample_;
+  PlantTruth truth_;
+  // RK4 workspace.
+  Deriv k1_, k2_, k3_, k4_;
+};
+
+}  // namespace rfdi

@@ -1,0 +1,30 @@
+// The run report (JSON, report_version 1): the schema issue 2 fixes, built from the evaluator
+// and the supervisor's history. Key order is fixed, numbers are printed exactly, so two runs of
+// the same scenario and seed give byte-identical reports apart from "timing".
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "common/config/system_params.h"
+#include "common/sim/evaluator.h"
+#include "common/supervise/supervisor.h"
+
+namespace rfdi {
+
+using Json = nlohmann::ordered_json;
+
+struct Timing {
+  double wall_s = 0.0;
+  double simulated_s = 0.0;
+};
+
+[[nodiscard]] Json make_report(const SystemParams& p, const std::string& mode,
+                               int64_t steps, const Evaluator& eval, const Supervisor& sup,
+                               IdentifierMethod method, const Timing& timing);
+
+// Writes `text` to `path` through a temporary file and a rename: the file is either the old one
+// or the whole new one, never half written. Throws std::runtime_error naming the path.
+void write_file_atomically(const std::string& path, const std::string& text);
+
+}  // namespace rfdi

@@ -1,0 +1,57 @@
+// A whole scenario in one process (mode "sim"): plant, controller, detector, identifier and
+// supervisor stepped in the order the distributed system runs them, with the supervisor's
+// commands taking effect at their declared step k + L. Deterministic for a given SystemParams.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include "common/config/system_params.h"
+#include "common/sim/evaluator.h"
+
+namespace rfdi {
+
+// Everything one step produced, for traces and tests.
+struct StepView {
+  const JointSample& sample;
+  const PlantTruth& truth;
+  const TorqueCommand& command;
+  const DetectorResult& detection;
+  const Signature& signature;
+  const Supervisor& supervisor;
+};
+
+class Simulation {
+ public:
+  explicit Simulation(const SystemParams& params);
+
+  // Runs one step; false once the run is complete.
+  bool step();
+  // Runs to the end; `on_step` (optional) sees every step.
+  void run(const std::function<void(const StepView&)>& on_step = {});
+
+  [[nodiscard]] int64_t steps_done() const { return k_; }
+  [[nodiscard]] const SystemParams& params() const { return p_; }
+  [[nodiscard]] const Evaluator& evaluator() const { return eval_; }
+  [[nodiscard]] const Supervisor& supervisor() const { return *supervisor_; }
+  [[nodiscard]] const Plant& plant() const { return *plant_; }
+  [[nodiscard]] const Controller& controller() const { return *controller_; }
+  [[nodiscard]] const Identifier& identifier() const { return *identifier_; }
+
+ private:
+  bool step_impl(const std::function<void(const StepView&)>* on_step);
+
+  SystemParams p_;
+  std::unique_ptr<RobotModel> model_;
+  std::unique_ptr<Plant> plant_;
+  std::unique_ptr<Controller> controller_;
+  std::unique_ptr<Detector> detector_;
+  std::unique_ptr<Identifier> identifier_;
+  std::unique_ptr<Supervisor> supervisor_;
+  std::vector<AccommodationCommand> pending_;
+  Evaluator eval_;
+  int64_t k_ = 0;
+};
+
+}  // namespace rfdi

@@ -1,0 +1,54 @@
+#include "services/rfdi/trace.h"
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+
+namespace rfdi {
+
+TraceWriter::TraceWriter(std::string path, int n) : path_(std::move(path)), tmp_(path_ + ".tmp"), n_(n) {
+  f_ = std::fopen(tmp_.c_str(), "w");
+  if (f_ == nullptr) throw std::runtime_error(path_ + ": cannot write: " + std::strerror(errno));
+  std::fputs("t", f_);
+  for (const char* col : {"q", "dq", "tau", "eps", "D", "zeta_hat", "zeta_hat_tau", "zeta", "class"}) {
+    for (int i = 1; i <= n_; ++i) std::fprintf(f_, ",%s%d", col, i);
+  }
+  std::fputc('\n', f_);
+}
+
+TraceWriter::~TraceWriter() {
+  if (f_ != nullptr) {
+    std::fclose(f_);
+    std::remove(tmp_.c_str());
+  }
+}
+
+void TraceWriter::write(const StepView& v) {
+  std::fprintf(f_, "%.3f", v.sample.t);
+  auto put = [&](const Vec& x) {
+    for (int i = 0; i < n_; ++i) std::fprintf(f_, ",%.9g", x[i]);
+  };
+  put(v.sample.q);
+  put(v.sample.dq);
+  put(v.command.tau);
+  put(v.detection.eps);
+  put(v.detection.dead_zone);
+  put(v.signature.zeta_hat);
+  put(v.signature.zeta_tau);
+  put(v.truth.zeta);
+  for (int i = 0; i < n_; ++i) {
+    std::fprintf(f_, ",%s", std::string(fault_class_name(v.supervisor.current_class(i))).c_str());
+  }
+  std::fputc('\n', f_);
+}
+
+void TraceWriter::finish() {
+  const bool ok = std::fclose(f_) == 0;
+  f_ = nullptr;
+  if (!ok || std::rename(tmp_.c_str(), path_.c_str()) != 0) {
+    std::remove(tmp_.c_str());
+    throw std::runtime_error(path_ + ": cannot write trace: " + std::strerror(errno));
+  }
+}
+
+}  // namespace rfdi
