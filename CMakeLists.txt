@@ -56,7 +56,7 @@ add_library(rfdi_report common/report/report.cc)
 target_link_libraries(rfdi_report PUBLIC rfdi_sim nlohmann_json::nlohmann_json)
 
 # --- executables --------------------------------------------------------------------------------
-add_executable(rfdi services/rfdi/main.cc services/rfdi/trace.cc)
+add_executable(rfdi services/rfdi/main.cc services/rfdi/trace.cc services/rfdi/summary.cc)
 target_link_libraries(rfdi PRIVATE rfdi_config rfdi_sim rfdi_report CLI11::CLI11)
 
 # --- tests and benchmarks ------------------------------------------------------------------------

@@ -136,9 +136,10 @@ Json make_report(const SystemParams& p, const std::string& mode, int64_t steps,
     if (o.stops) e["time_to_rest_s"] = o.time_to_rest >= 0 ? Json(o.time_to_rest) : Json(nullptr);
     Json healthy = Json::array();
     for (int i = 0; i < rms.size(); ++i) {
-      if (!o.healthy[i] || o.samples == 0) continue;
-      healthy.push_back({{"joint", i + 1},
-                         {"tracking_rms_error_rad", std::sqrt(o.sum_track2[i] / o.samples)}});
+      if (!o.healthy[i] || o.healthy_samples[i] == 0) continue;
+      healthy.push_back(
+          {{"joint", i + 1},
+           {"tracking_rms_error_rad", std::sqrt(o.sum_track2[i] / o.healthy_samples[i])}});
     }
     e["healthy_joints"] = healthy;
     outcomes.push_back(e);

@@ -59,6 +59,7 @@ void Evaluator::add(const JointSample& s, const PlantTruth& truth, const Referen
       o.t_apply = r.apply_step * p_.dt;
       o.end = p_.duration_s;
       o.sum_track2 = Vec::Zero(n_);
+      o.healthy_samples.fill(0);
       outcomes_.push_back(o);
     }
     ++responses_seen_;
@@ -67,8 +68,15 @@ void Evaluator::add(const JointSample& s, const PlantTruth& truth, const Referen
     ResponseOutcome& o = outcomes_.back();
     o.stops = in_force.stop;
     for (int i = 0; i < n_; ++i) {
-      o.healthy[i] = in_force.joint[i] == JointAction::kTrack && !truth.fault_active[i];
-      if (o.healthy[i]) o.sum_track2[i] += (truth.q[i] - ref.q[i]) * (truth.q[i] - ref.q[i]);
+      // Healthy: tracking and fault-free when the response came into force; scored until a
+      // fault of its own.
+      if (o.samples == 0) {
+        o.healthy[i] = in_force.joint[i] == JointAction::kTrack && !truth.fault_active[i];
+      }
+      if (o.healthy[i] && !truth.fault_active[i]) {
+        o.sum_track2[i] += (truth.q[i] - ref.q[i]) * (truth.q[i] - ref.q[i]);
+        ++o.healthy_samples[i];
+      }
     }
     ++o.samples;
     if (o.stops && o.time_to_rest < 0 && truth.dq.cwiseAbs().maxCoeff() < 0.01) {

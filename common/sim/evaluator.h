@@ -35,6 +35,7 @@ struct ResponseOutcome {
   double time_to_rest = -1;  // s after t_apply; < 0 if it never did
   JointMask healthy{};
   Vec sum_track2;
+  std::array<int64_t, kMaxJoints> healthy_samples{};
   int64_t samples = 0;
 };
 

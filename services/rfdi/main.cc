@@ -14,6 +14,7 @@
 #include "common/config/config.h"
 #include "common/report/report.h"
 #include "common/sim/simulation.h"
+#include "services/rfdi/summary.h"
 #include "services/rfdi/trace.h"
 
 namespace {
@@ -102,6 +103,9 @@ int main(int argc, char** argv) {
   sim->add_option("--duration", f.duration, "Run length, s")->check(CLI::PositiveNumber);
   sim->add_option("--report", f.report, "Write the JSON report here (default: stdout)");
   sim->add_option("--trace", f.trace, "Write every step as CSV here");
+  std::vector<std::string> summary_reports;
+  auto* summary = app.add_subcommand("summary", "Print a table of detection and identification results");
+  summary->add_option("reports", summary_reports, "Report files (JSON)")->required();
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -111,5 +115,6 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (sim->parsed()) return run_sim(f);
+  if (summary->parsed()) return rfdi::print_summary(summary_reports);
   return 2;
 }

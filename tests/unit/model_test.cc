@@ -27,7 +27,8 @@ TEST_F(ModelTest, MassMatrixIsSymmetricPositiveDefinite) {
     Mat M;
     model_.mass_matrix(random_vec(M_PI), M);
     EXPECT_DOUBLE_EQ(M(0, 1), M(1, 0));
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(Eigen::Matrix2d(M));
+    const Eigen::Matrix2d M2 = M;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(M2);
     EXPECT_GT(es.eigenvalues().minCoeff(), 0.0);
   }
 }

@@ -1,0 +1,183 @@
+// Whole scenarios through the in-process simulation, checked against the plant's truth and the
+// paper's equations.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "common/config/config.h"
+#include "common/report/report.h"
+#include "common/sim/simulation.h"
+
+namespace rfdi {
+namespace {
+
+SystemParams load(const std::string& scenario, const std::vector<std::string>& sets = {}) {
+  ConfigBuilder b;
+  b.add_file("deploy/scenarios/" + scenario + ".pbtxt");  // run from the source tree
+  for (const auto& s : sets) b.set(s);
+  return b.build();
+}
+
+Json run(const SystemParams& p) {
+  Simulation sim(p);
+  sim.run();
+  return make_report(p, "sim", sim.steps_done(), sim.evaluator(), sim.supervisor(),
+                     sim.identifier().method(), {0.0, p.duration_s});
+}
+
+TEST(FaultFree, NoDetectionForSeedsOneToTen) {
+  for (int seed = 1; seed <= 10; ++seed) {
+    const Json r = run(load("fault_free", {"run.seed=" + std::to_string(seed)}));
+    EXPECT_TRUE(r["detections"].empty()) << "seed " << seed << ": " << r["detections"].dump();
+    EXPECT_TRUE(r["false_alarms"].empty()) << "seed " << seed << ": " << r["false_alarms"].dump();
+    EXPECT_LT(r["tracking_rms_error_rad"][0].get<double>(), 0.05);
+  }
+}
+
+struct PaperCase {
+  const char* scenario;
+  const char* cls;
+};
+
+class PaperScenario : public ::testing::TestWithParam<PaperCase> {};
+
+TEST_P(PaperScenario, MeetsDetectionIdentificationAndClassificationTargets) {
+  const PaperCase c = GetParam();
+  const SystemParams p = load(c.scenario);
+  const Json r = run(p);
+  ASSERT_EQ(r["detections"].size(), 2u) << r["detections"].dump();
+  EXPECT_TRUE(r["false_alarms"].empty()) << r["false_alarms"].dump();
+  std::map<int, double> detected_at;
+  for (const auto& d : r["detections"]) {
+    detected_at[d["joint"]] = d["t_s"];
+    EXPECT_GE(d["delay_ms"].get<double>(), 0.0);
+  }
+  ASSERT_EQ(detected_at.size(), 2u);
+
+  ASSERT_EQ(r["identification"].size(), 2u);
+  for (const auto& w : r["identification"]) {
+    ASSERT_TRUE(w["relative_rms_error"].is_number()) << w.dump();
+    EXPECT_LE(w["relative_rms_error"].get<double>(), 0.05) << w.dump();
+  }
+
+  std::map<int, Json> first, last;
+  for (const auto& d : r["diagnoses"]) {
+    const int j = d["joint"];
+    if (!first.count(j)) first[j] = d;
+    last[j] = d;
+  }
+  for (int j = 1; j <= 2; ++j) {
+    ASSERT_TRUE(first.count(j)) << "joint " << j << " never diagnosed";
+    EXPECT_LE(first[j]["t_s"].get<double>() - detected_at[j], 1.0) << first[j].dump();
+    EXPECT_EQ(last[j]["class"], c.cls) << last[j].dump();
+    const FaultSpec& f = p.plant.faults[j - 1];
+    if (f.type == FaultType::kRamp) {
+      EXPECT_NEAR(last[j]["params"]["slope_nm_per_s"].get<double>(), f.slope, 0.15 * f.slope);
+    }
+    if (f.type == FaultType::kSaturated) {
+      EXPECT_NEAR(last[j]["params"]["tau_max_nm"].get<double>(), f.tau_max, 0.10 * f.tau_max);
+    }
+  }
+  // Advisory: every response recommended, none applied.
+  for (const auto& x : r["responses"]) EXPECT_FALSE(x["applied"].get<bool>());
+}
+
+INSTANTIATE_TEST_SUITE_P(Seed, PaperScenario,
+                         ::testing::Values(PaperCase{"paper_free_swinging", "free_swinging"},
+                                           PaperCase{"paper_ramp", "ramp"},
+                                           PaperCase{"paper_saturated", "saturated"}),
+                         [](const auto& info) { return std::string(info.param.scenario); });
+
+TEST(LockedJoint, DetectedAndClassedLocked) {
+  const Json r = run(load("locked_joint"));
+  ASSERT_EQ(r["detections"].size(), 1u);
+  EXPECT_EQ(r["detections"][0]["joint"], 1);
+  ASSERT_FALSE(r["diagnoses"].empty());
+  EXPECT_EQ(r["diagnoses"].back()["class"], "locked");
+}
+
+TEST(SimultaneousFaults, BothJointsClassedCorrectly) {
+  ConfigBuilder b;
+  b.add_file("deploy/scenarios/locked_joint.pbtxt");
+  b.add_fault("joint=1,type=locked,onset=20");
+  b.add_fault("joint=2,type=locked,onset=20");
+  const Json r = run(b.build());
+  ASSERT_EQ(r["detections"].size(), 2u);
+  std::map<int, std::string> last;
+  for (const auto& d : r["diagnoses"]) last[d["joint"]] = d["class"];
+  EXPECT_EQ(last[1], "locked");
+  EXPECT_EQ(last[2], "locked");
+}
+
+TEST(Accommodation, DerateThenBrakeAndStop) {
+  const Json r = run(load("accommodation"));
+  ASSERT_EQ(r["responses"].size(), 2u) << r["responses"].dump();
+  EXPECT_EQ(r["responses"][0]["action"], "derate");
+  EXPECT_LT(r["responses"][0]["time_scale"].get<double>(), 1.0);
+  EXPECT_EQ(r["responses"][1]["action"], "brake_hold");
+  for (const auto& x : r["responses"]) EXPECT_TRUE(x["applied"].get<bool>());
+  ASSERT_EQ(r["response_outcomes"].size(), 2u);
+  const Json& stop = r["response_outcomes"][1];
+  ASSERT_TRUE(stop["time_to_rest_s"].is_number()) << stop.dump();
+  EXPECT_LT(stop["time_to_rest_s"].get<double>(), 3.0);
+  // The derated arm keeps joint 2 (healthy then) on its trajectory.
+  ASSERT_EQ(r["response_outcomes"][0]["healthy_joints"].size(), 1u);
+  EXPECT_LT(r["response_outcomes"][0]["healthy_joints"][0]["tracking_rms_error_rad"].get<double>(),
+            0.05);
+}
+
+TEST(Determinism, SameScenarioAndSeedGiveIdenticalReports) {
+  const SystemParams p = load("paper_ramp");
+  Json a = run(p), b = run(p);
+  a.erase("timing");
+  b.erase("timing");
+  EXPECT_EQ(a.dump(), b.dump());
+}
+
+// With ideal sensors and a plant that is exactly the model, eps = F[zeta] (DESIGN.md section 2):
+// the discrete filter of the true step-averaged zeta, x_k = e^{-b h} x_{k-1} + a (1 - e^{-b h})/b
+// zeta_k, is the exact zero-order-hold response. The detector's one approximation is the linear
+// interpolation of its smooth input between samples: O(h^2) per step, < 1e-5 N*m here. Where a
+// joint's velocity crosses zero, the ideal plant's sgn friction switches inside a step (and a
+// stalled joint chatters) while the sampled model sees the switch at a sample: an error of up to
+// alpha * 2 f_s * h = 3e-3 N*m that decays at beta. So the comparison is made where every joint
+// has moved faster than 0.02 rad/s for the last 30 steps (e^{-beta 0.03} = 1 %), to 1e-5 N*m, and
+// everywhere to the friction bound, 2 alpha f_s,1 h = 3e-3 N*m... times 4 for the chattering
+// stall of joint 2 at the ramp onset: 1.2e-2 N*m. The faults reach ~0.2 N*m.
+TEST(IdealResidual, MatchesFilteredTrueFaultTorque) {
+  ConfigBuilder b;
+  b.add_text(R"(run { scenario: "ideal" duration_s: 12 }
+                plant { ideal: true sensors { ideal: true } }
+                robot { coulomb_smoothing: 0 }
+                supervisor { apply_responses: false })",
+             "ideal");
+  b.add_fault("joint=1,type=saturated,onset=5,tau_max=2.5");
+  b.add_fault("joint=2,type=ramp,onset=8,slope=0.5");
+  const SystemParams p = b.build();
+  Simulation sim(p);
+  const double a = std::exp(-p.detector.beta * p.dt);
+  const double g = p.detector.alpha * (1 - a) / p.detector.beta;
+  Vec ref = Vec::Zero(2);
+  double moving_peak = 0, peak = 0, ref_peak = 0;
+  int moving_for = 0;
+  int64_t moving_samples = 0;
+  sim.run([&](const StepView& v) {
+    if (v.sample.k > 0) ref = a * ref + g * v.truth.zeta;
+    moving_for = v.truth.dq.cwiseAbs().minCoeff() > 0.02 ? moving_for + 1 : 0;
+    for (int i = 0; i < 2; ++i) {
+      const double e = std::abs(v.detection.eps[i] - ref[i]);
+      peak = std::max(peak, e);
+      if (moving_for >= 30) moving_peak = std::max(moving_peak, e);
+      ref_peak = std::max(ref_peak, std::abs(ref[i]));
+    }
+    moving_samples += moving_for >= 30;
+  });
+  EXPECT_GT(moving_samples, 8000);
+  EXPECT_LT(moving_peak, 1e-5);
+  EXPECT_LT(peak, 1.2e-2);
+  EXPECT_GT(ref_peak, 0.1);  // the faults did show
+}
+
+}  // namespace
+}  // namespace rfdi
