@@ -23,5 +23,5 @@ install_packages() {
 
 build() {
   cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=ON >/dev/null
-  cmake --build "$BUILD" -j "$(nproc)" "$@"
+  if (($#)); then cmake --build "$BUILD" -j "$(nproc)" --target "$@"; else cmake --build "$BUILD" -j "$(nproc)"; fi
 }
