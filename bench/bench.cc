@@ -52,9 +52,7 @@ const Recorded& recorded() {
 
 void BM_Plant(benchmark::State& state) {
   const SystemParams p = scenario("paper_saturated");
-  auto truth = std::make_unique<Wam2Model>(p.truth);
-  truth->set_coulomb_model(CoulombModel::kSmooth, p.coulomb_smoothing);
-  Plant plant(std::move(truth), p.plant);
+  Plant plant(make_plant_robot(p), p.plant);
   const auto& rec = recorded();
   size_t i = 0;
   for (auto _ : state) {
@@ -67,7 +65,8 @@ BENCHMARK(BM_Plant);
 
 void BM_Controller(benchmark::State& state) {
   const SystemParams p = scenario("paper_saturated");
-  Wam2Model model(p.model);
+  const auto model_ptr = make_estimator_model(p);
+  const RobotModel& model = *model_ptr;
   Controller c(model, p.controller);
   const auto& rec = recorded();
   size_t i = 0;
@@ -80,8 +79,8 @@ BENCHMARK(BM_Controller);
 
 void BM_Detector(benchmark::State& state) {
   const SystemParams p = scenario("paper_saturated");
-  Wam2Model model(p.model);
-  model.set_coulomb_model(CoulombModel::kSmooth, p.model_coulomb_smoothing);
+  const auto model_ptr = make_estimator_model(p);
+  const RobotModel& model = *model_ptr;
   Detector d(model, p.detector);
   const auto& rec = recorded();
   size_t i = 0;
@@ -96,8 +95,8 @@ void BM_Identifier(benchmark::State& state) {
   SystemParams p = scenario("paper_saturated");
   p.identifier.method = state.range(0) ? IdentifierMethod::kMomentumObserver
                                        : IdentifierMethod::kSeedObserver;
-  Wam2Model model(p.model);
-  model.set_coulomb_model(CoulombModel::kSmooth, p.model_coulomb_smoothing);
+  const auto model_ptr = make_estimator_model(p);
+  const RobotModel& model = *model_ptr;
   auto id = make_identifier(model, p.identifier);
   const auto& rec = recorded();
   id->start(rec.samples[0]);

@@ -18,10 +18,9 @@ Detector::Detector(const RobotModel& model, DetectorParams params)
 }
 
 // The smooth part of the filter input: -N + M' q' + beta M q'.
-void Detector::smooth_input(const JointSample& s, Vec& out) const {
-  Mat M, dM;
+void Detector::smooth_input(const JointSample& s, const Mat& M, Vec& out) const {
+  Mat dM;
   Vec N;
-  model_.mass_matrix(s.q, M);
   model_.mass_matrix_dot(s.q, s.dq, dM);
   model_.nonlinear_effects(s.q, s.dq, N);
   out.noalias() = dM * s.dq;
@@ -30,10 +29,10 @@ void Detector::smooth_input(const JointSample& s, Vec& out) const {
 }
 
 const DetectorResult& Detector::step(const JointSample& s) {
-  Vec sk;
-  smooth_input(s, sk);
   Mat M;
   model_.mass_matrix(s.q, M);
+  Vec sk;
+  smooth_input(s, M, sk);
   if (!started_) {
     x_.noalias() = p_.alpha * M * s.dq;  // x(0) = alpha M(q0) q0'
     started_ = true;

@@ -50,7 +50,7 @@ class Detector {
   [[nodiscard]] const DetectorParams& params() const { return p_; }
 
  private:
-  void smooth_input(const JointSample& s, Vec& out) const;
+  void smooth_input(const JointSample& s, const Mat& M, Vec& out) const;
 
   const RobotModel& model_;
   DetectorParams p_;

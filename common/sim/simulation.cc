@@ -2,14 +2,23 @@
 
 namespace rfdi {
 
-Simulation::Simulation(const SystemParams& params) : p_(params), eval_(p_) {
-  model_ = std::make_unique<Wam2Model>(p_.model);
-  if (p_.model_coulomb_smoothing > 0) {
-    model_->set_coulomb_model(CoulombModel::kSmooth, p_.model_coulomb_smoothing);
+std::unique_ptr<RobotModel> make_estimator_model(const SystemParams& p) {
+  auto m = std::make_unique<Wam2Model>(p.model);
+  if (p.model_coulomb_smoothing > 0) {
+    m->set_coulomb_model(CoulombModel::kSmooth, p.model_coulomb_smoothing);
   }
-  auto truth = std::make_unique<Wam2Model>(p_.truth);
-  if (!p_.plant_ideal) truth->set_coulomb_model(CoulombModel::kSmooth, p_.coulomb_smoothing);
-  plant_ = std::make_unique<Plant>(std::move(truth), p_.plant);
+  return m;
+}
+
+std::unique_ptr<RobotModel> make_plant_robot(const SystemParams& p) {
+  auto m = std::make_unique<Wam2Model>(p.truth);
+  if (!p.plant_ideal) m->set_coulomb_model(CoulombModel::kSmooth, p.coulomb_smoothing);
+  return m;
+}
+
+Simulation::Simulation(const SystemParams& params) : p_(params), eval_(p_) {
+  model_ = make_estimator_model(p_);
+  plant_ = std::make_unique<Plant>(make_plant_robot(p_), p_.plant);
   controller_ = std::make_unique<Controller>(*model_, p_.controller);
   detector_ = std::make_unique<Detector>(*model_, p_.detector);
   identifier_ = make_identifier(*model_, p_.identifier);

@@ -12,6 +12,11 @@
 
 namespace rfdi {
 
+// The estimators' model (controller, detector, identifier, supervisor) and the plant's true robot
+// of a configuration, with the Coulomb friction each is configured to use.
+[[nodiscard]] std::unique_ptr<RobotModel> make_estimator_model(const SystemParams& p);
+[[nodiscard]] std::unique_ptr<RobotModel> make_plant_robot(const SystemParams& p);
+
 // Everything one step produced, for traces and tests.
 struct StepView {
   const JointSample& sample;

@@ -95,10 +95,13 @@ ClassFit Classifier::evaluate(int joint) {
     sta += dt * (at(r.act, j) - act_mean);
   }
   const double b = stt > 0 ? sta / stt : 0.0;
-  double sres = 0;
+  // Residual of the line, and its lag-1 autocorrelation for the effective sample size below.
+  double sres = 0, lag1 = 0, prev = 0;
   for (int j = 0; j < n; ++j) {
     const double e = at(r.act, j) - act_mean - b * (at(r.t, j) - t_mean);
     sres += e * e;
+    if (j > 0) lag1 += e * prev;
+    prev = e;
   }
   fit.rms_ramp = std::sqrt(sres / n);
   const double se_b = n > 2 && stt > 0 ? std::sqrt(sres / (n - 2) / stt) : INFINITY;
@@ -151,16 +154,8 @@ ClassFit Classifier::evaluate(int joint) {
 
   // Model selection by BIC with an effective sample size: the residuals are correlated (the
   // observer and the velocity filter smooth them), so n is discounted by the lag-1
-  // autocorrelation of the richest model's residual.
-  double num = 0, den = 0, prev = 0;
-  for (int j = 0; j < n; ++j) {
-    const double tj = at(r.t, j);
-    const double e = at(r.act, j) - act_mean - b * (tj - t_mean);
-    if (j > 0) num += e * prev;
-    den += e * e;
-    prev = e;
-  }
-  const double rho = den > 0 ? std::clamp(num / den, 0.0, 0.99) : 0.0;
+  // autocorrelation of the line's residual.
+  const double rho = sres > 0 ? std::clamp(lag1 / sres, 0.0, 0.99) : 0.0;
   const double n_eff = std::max(2.0, n * (1 - rho) / (1 + rho));
   fit.n_eff = n_eff;
   auto bic = [&](double rms, int k) {

@@ -138,13 +138,13 @@ TEST(Determinism, SameScenarioAndSeedGiveIdenticalReports) {
 // With ideal sensors and a plant that is exactly the model, eps = F[zeta] (DESIGN.md section 2):
 // the discrete filter of the true step-averaged zeta, x_k = e^{-b h} x_{k-1} + a (1 - e^{-b h})/b
 // zeta_k, is the exact zero-order-hold response. The detector's one approximation is the linear
-// interpolation of its smooth input between samples: O(h^2) per step, < 1e-5 N*m here. Where a
-// joint's velocity crosses zero, the ideal plant's sgn friction switches inside a step (and a
-// stalled joint chatters) while the sampled model sees the switch at a sample: an error of up to
-// alpha * 2 f_s * h = 3e-3 N*m that decays at beta. So the comparison is made where every joint
-// has moved faster than 0.02 rad/s for the last 30 steps (e^{-beta 0.03} = 1 %), to 1e-5 N*m, and
-// everywhere to the friction bound, 2 alpha f_s,1 h = 3e-3 N*m... times 4 for the chattering
-// stall of joint 2 at the ramp onset: 1.2e-2 N*m. The faults reach ~0.2 N*m.
+// interpolation of its smooth input between samples, O(h^2) per step: the test holds it to
+// 1e-5 N*m where every joint has moved faster than 0.02 rad/s for the last 30 steps
+// (e^{-beta 0.03} = 1 % of any earlier error left). Where a velocity crosses zero, the ideal
+// plant's sgn friction switches inside a step while the sampled model switches at a sample, a
+// pulse of up to 2 f_s,1 = 3 N*m for part of a step; a joint that stalls (joint 2 at the ramp
+// onset) chatters for several steps. The bound everywhere is 1.2e-2 N*m, four such one-step
+// pulses (alpha 2 f_s,1 h = 3e-3 each), against faults that reach ~0.2 N*m.
 TEST(IdealResidual, MatchesFilteredTrueFaultTorque) {
   ConfigBuilder b;
   b.add_text(R"(run { scenario: "ideal" duration_s: 12 }
