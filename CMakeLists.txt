@@ -52,12 +52,56 @@ target_link_libraries(rfdi_config PUBLIC protobuf::libprotobuf rfdi_plant rfdi_s
 add_library(rfdi_sim common/sim/simulation.cc common/sim/evaluator.cc)
 target_link_libraries(rfdi_sim PUBLIC rfdi_plant rfdi_control rfdi_fdi rfdi_supervise)
 
-add_library(rfdi_report common/report/report.cc)
+add_library(rfdi_report common/report/report.cc common/report/trace.cc)
 target_link_libraries(rfdi_report PUBLIC rfdi_sim nlohmann_json::nlohmann_json)
 
+# --- DDS types, generated at build time by fastddsgen (with type objects for DDS tools) --------
+find_package(fastrtps 2.9 REQUIRED)
+find_package(spdlog REQUIRED)
+find_program(FASTDDSGEN fastddsgen REQUIRED)
+set(IDL_OUT ${CMAKE_BINARY_DIR}/idl)
+set(IDL_SOURCES ${IDL_OUT}/rfdi.cxx ${IDL_OUT}/rfdiPubSubTypes.cxx ${IDL_OUT}/rfdiTypeObject.cxx)
+add_custom_command(
+  OUTPUT ${IDL_SOURCES} ${IDL_OUT}/rfdi.h ${IDL_OUT}/rfdiPubSubTypes.h ${IDL_OUT}/rfdiTypeObject.h
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${IDL_OUT}
+  COMMAND ${FASTDDSGEN} -typeobject -replace -d ${IDL_OUT} ${CMAKE_SOURCE_DIR}/idl/rfdi.idl
+  DEPENDS ${CMAKE_SOURCE_DIR}/idl/rfdi.idl
+  COMMENT "fastddsgen idl/rfdi.idl")
+add_library(rfdi_msgs ${IDL_SOURCES})
+# Generated code: included as "idl/rfdi.h"; its own includes are by bare name.
+target_include_directories(rfdi_msgs PUBLIC ${CMAKE_BINARY_DIR} ${IDL_OUT})
+target_compile_options(rfdi_msgs PRIVATE -w)
+target_link_libraries(rfdi_msgs PUBLIC fastrtps)
+
+# --- DDS helpers (participant, translators, heartbeats) and the services' shared shell ----------
+add_library(rfdi_dds common/dds/node.cc common/dds/translate.cc common/dds/health.cc)
+target_link_libraries(rfdi_dds PUBLIC rfdi_msgs rfdi_supervise rfdi_control)
+
+add_library(rfdi_service services/common/service.cc services/common/log.cc)
+target_link_libraries(rfdi_service PUBLIC rfdi_config rfdi_dds spdlog::spdlog CLI11::CLI11
+                      nlohmann_json::nlohmann_json)
+target_compile_definitions(rfdi_service PRIVATE RFDI_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# rfdi_service_exe(NAME SOURCES... LIBS ...): one executable per service, named rfdi-NAME.
+function(rfdi_service_exe name)
+  cmake_parse_arguments(S "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(rfdi-${name} ${S_SOURCES})
+  target_link_libraries(rfdi-${name} PRIVATE rfdi_service ${S_LIBS})
+endfunction()
+rfdi_service_exe(plant SOURCES services/plant/main.cc LIBS rfdi_sim)
+rfdi_service_exe(controller SOURCES services/controller/main.cc LIBS rfdi_sim)
+rfdi_service_exe(detector SOURCES services/detector/main.cc LIBS rfdi_sim)
+rfdi_service_exe(identifier SOURCES services/identifier/main.cc LIBS rfdi_sim)
+rfdi_service_exe(supervisor SOURCES services/supervisor/main.cc LIBS rfdi_sim)
+rfdi_service_exe(recorder SOURCES services/recorder/main.cc LIBS rfdi_sim rfdi_report)
+
 # --- executables --------------------------------------------------------------------------------
-add_executable(rfdi services/rfdi/main.cc services/rfdi/trace.cc services/rfdi/summary.cc)
-target_link_libraries(rfdi PRIVATE rfdi_config rfdi_sim rfdi_report CLI11::CLI11)
+add_executable(rfdi services/rfdi/main.cc services/rfdi/summary.cc services/rfdi/run.cc
+               services/rfdi/shm.cc services/rfdi/console.cc)
+target_link_libraries(rfdi PRIVATE rfdi_service rfdi_sim rfdi_report)
+# rfdi run starts the services: build them with it.
+add_dependencies(rfdi rfdi-plant rfdi-controller rfdi-detector rfdi-identifier rfdi-supervisor
+                 rfdi-recorder)
 
 # --- tests and benchmarks ------------------------------------------------------------------------
 include(CTest)

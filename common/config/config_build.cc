@@ -196,6 +196,12 @@ SystemParams ConfigBuilder::build() const {
               "expected INFO, WARNING or CRITICAL");
   }
   k.range("dds.domain", c.dds().domain(), 0, 232);
+  k.require(run.mode() == "lockstep" || run.mode() == "realtime", "run.mode",
+            "unknown mode '" + run.mode() + "' (expected: lockstep, realtime)");
+  k.range("plant.command_miss_limit", c.plant().command_miss_limit(), 1, 1e6);
+  k.range("dds.heartbeat_period_ms", c.dds().heartbeat_period_ms(), 0, 1e4, true);
+  k.range("dds.service_timeout_ms", c.dds().service_timeout_ms(), c.dds().heartbeat_period_ms(),
+          1e5, true);
   k.done();
 
   SystemParams s;
@@ -308,8 +314,12 @@ SystemParams ConfigBuilder::build() const {
     rule.severity = static_cast<Severity>(static_cast<int>(r.severity()) - 1);
     sp.rules[static_cast<int>(r.fault_class())] = rule;
   }
+  s.mode = run.mode();
+  s.command_miss_limit = c.plant().command_miss_limit();
   s.dds_domain = c.dds().domain();
   s.dds_profile_file = c.dds().profile_file();
+  s.heartbeat_period_s = c.dds().heartbeat_period_ms() * 1e-3;
+  s.service_timeout_s = c.dds().service_timeout_ms() * 1e-3;
   return s;
 }
 

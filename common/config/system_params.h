@@ -33,8 +33,12 @@ struct SystemParams {
   bool identifier_always_on = false;
   SupervisorParams supervisor;
 
+  std::string mode = "lockstep";  // "lockstep" or "realtime" (the services; rfdi sim ignores it)
+  int command_miss_limit = 20;    // realtime: consecutive missed commands before the plant brakes
   int dds_domain = 0;
   std::string dds_profile_file;
+  double heartbeat_period_s = 0.01;
+  double service_timeout_s = 0.05;
 };
 
 }  // namespace rfdi

@@ -21,7 +21,7 @@ Json fault_params(const FaultSpec& f) {
 }  // namespace
 
 Json make_report(const SystemParams& p, const std::string& mode, int64_t steps,
-                 const Evaluator& eval, const Supervisor& sup, IdentifierMethod method,
+                 const Evaluator& eval, const SupervisorRecord& sup, IdentifierMethod method,
                  const Timing& timing) {
   Json r;
   r["report_version"] = 1;
@@ -72,7 +72,7 @@ Json make_report(const SystemParams& p, const std::string& mode, int64_t steps,
   r["identification"] = ident;
 
   Json diag = Json::array();
-  for (const auto& d : sup.diagnoses()) {
+  for (const auto& d : sup.diagnoses) {
     Json params = Json::object();
     if (d.cls == FaultClass::kRamp) {
       params["slope_nm_per_s"] = d.fit.slope;
@@ -97,7 +97,7 @@ Json make_report(const SystemParams& p, const std::string& mode, int64_t steps,
   r["diagnoses"] = diag;
 
   Json resp = Json::array();
-  for (const auto& x : sup.responses()) {
+  for (const auto& x : sup.responses) {
     Json e = {{"joint", joint_id(x.joint)},
               {"action", action_name(x.action)},
               {"t_s", x.t},
@@ -109,7 +109,7 @@ Json make_report(const SystemParams& p, const std::string& mode, int64_t steps,
   r["responses"] = resp;
 
   Json alerts = Json::array();
-  for (const auto& a : sup.alerts()) {
+  for (const auto& a : sup.alerts) {
     alerts.push_back({{"id", a.id},
                       {"severity", severity_name(a.severity)},
                       {"joint", joint_id(a.joint)},
@@ -128,7 +128,7 @@ Json make_report(const SystemParams& p, const std::string& mode, int64_t steps,
 
   Json outcomes = Json::array();
   for (const auto& o : eval.outcomes()) {
-    const Response& x = sup.responses()[o.response_index];
+    const Response& x = sup.responses[o.response_index];
     Json e = {{"action", action_name(x.action)},
               {"joint", joint_id(x.joint)},
               {"effective_t_s", o.t_apply},
@@ -149,6 +149,9 @@ Json make_report(const SystemParams& p, const std::string& mode, int64_t steps,
   r["timing"] = {{"wall_s", timing.wall_s},
                  {"realtime_factor",
                   timing.wall_s > 0 ? Json(timing.simulated_s / timing.wall_s) : Json(nullptr)}};
+  if (timing.extra.is_object()) {
+    for (const auto& [key, value] : timing.extra.items()) r["timing"][key] = value;
+  }
   return r;
 }
 

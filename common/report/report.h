@@ -17,10 +17,13 @@ using Json = nlohmann::ordered_json;
 struct Timing {
   double wall_s = 0.0;
   double simulated_s = 0.0;
+  // The distributed modes add the plant's step statistics and whatever else they measured
+  // (an object merged into "timing"); null in sim.
+  nlohmann::ordered_json extra;
 };
 
 [[nodiscard]] Json make_report(const SystemParams& p, const std::string& mode,
-                               int64_t steps, const Evaluator& eval, const Supervisor& sup,
+                               int64_t steps, const Evaluator& eval, const SupervisorRecord& sup,
                                IdentifierMethod method, const Timing& timing);
 
 // Writes `text` to `path` through a temporary file and a rename: the file is either the old one

@@ -9,7 +9,8 @@ Evaluator::Evaluator(const SystemParams& p)
     : p_(p), n_(p.plant.q0.size()), ident_of_joint_(n_, -1), sum_track2_(Vec::Zero(n_)) {}
 
 void Evaluator::add(const JointSample& s, const PlantTruth& truth, const Reference& ref,
-                    const DetectorResult& det, const Signature& sig, const Supervisor& sup,
+                    const DetectorResult& det, const Signature& sig,
+                    const std::vector<Response>& responses,
                     const AccommodationCommand& in_force) {
   for (int i = 0; i < n_; ++i) {
     sum_track2_[i] += (truth.q[i] - ref.q[i]) * (truth.q[i] - ref.q[i]);
@@ -49,7 +50,6 @@ void Evaluator::add(const JointSample& s, const PlantTruth& truth, const Referen
     }
   }
   // Responses that came into force.
-  const auto& responses = sup.responses();
   while (responses_seen_ < responses.size()) {
     const Response& r = responses[responses_seen_];
     if (r.applied) {

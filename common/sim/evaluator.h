@@ -45,8 +45,8 @@ class Evaluator {
 
   // One step. `ref` is the controller's reference at this step. No allocation but on events.
   void add(const JointSample& s, const PlantTruth& truth, const Reference& ref,
-           const DetectorResult& det, const Signature& sig, const Supervisor& sup,
-           const AccommodationCommand& in_force);
+           const DetectorResult& det, const Signature& sig,
+           const std::vector<Response>& responses, const AccommodationCommand& in_force);
 
   [[nodiscard]] const std::vector<DetectionRecord>& detections() const { return detections_; }
   [[nodiscard]] const std::vector<IdentificationRecord>& identification() const { return ident_; }

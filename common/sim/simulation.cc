@@ -55,7 +55,7 @@ bool Simulation::step_impl(const std::function<void(const StepView&)>* on_step) 
     }
   }
   const TorqueCommand& cmd = controller_->step(s);
-  eval_.add(s, plant_->truth(), controller_->reference(), det, sig, *supervisor_,
+  eval_.add(s, plant_->truth(), controller_->reference(), det, sig, supervisor_->responses(),
             controller_->accommodation());
   if (on_step != nullptr) {
     (*on_step)(StepView{s, plant_->truth(), cmd, det, sig, *supervisor_});

@@ -13,6 +13,7 @@ std::string_view action_name(Action a) {
     case Action::kDerate: return "derate";
     case Action::kContinueHealthy: return "continue_healthy";
     case Action::kControlledStop: return "controlled_stop";
+    case Action::kSafeStop: return "safe_stop";
   }
   return "?";
 }
@@ -127,11 +128,15 @@ void Supervisor::respond(int joint, FaultClass cls, const ClassFit& fit, const J
     }
     case Action::kContinueHealthy: next.joint[joint] = JointAction::kCut; break;
     case Action::kControlledStop: next.stop = true; break;
+    case Action::kSafeStop:
+      for (int j = 0; j < n_; ++j) next.joint[j] = JointAction::kBrake;
+      next.stop = true;
+      break;
     case Action::kNone: break;
   }
   const bool apply = p_.apply_responses && action != Action::kNone;
   Response r;
-  r.joint = action == Action::kControlledStop ? -1 : joint;
+  r.joint = action == Action::kControlledStop || action == Action::kSafeStop ? -1 : joint;
   r.action = action;
   r.k = s.k;
   r.apply_step = s.k + p_.latency_steps;
@@ -154,6 +159,37 @@ void Supervisor::respond(int joint, FaultClass cls, const ClassFit& fit, const J
                std::string(action_name(action)).c_str(), apply ? "applied" : "recommended",
                why.c_str()),
         action, apply);
+  alerts_.back().response_index = static_cast<int>(responses_.size()) - 1;
+}
+
+const SupervisorStep& Supervisor::service_lost(const std::string& service, const std::string& why,
+                                               int64_t k, double t) {
+  out_.new_diagnoses = 0;
+  out_.new_alerts = 0;
+  out_.command.reset();
+  AccommodationCommand next = cmd_;
+  for (int j = 0; j < n_; ++j) next.joint[j] = JointAction::kBrake;
+  next.stop = true;
+  Response r;
+  r.joint = -1;
+  r.action = Action::kSafeStop;
+  r.k = k;
+  r.apply_step = k + p_.latency_steps;
+  r.t = t;
+  r.applied = p_.apply_responses;
+  r.time_scale = next.time_scale;
+  responses_.push_back(r);
+  if (r.applied) {
+    next.apply_step = r.apply_step;
+    cmd_ = next;
+    out_.command = cmd_;
+  }
+  raise(Severity::kCritical, -1, FaultClass::kNone, k, t,
+        service + " stopped answering (" + why + "): safe_stop " +
+            (r.applied ? "applied" : "recommended"),
+        Action::kSafeStop, r.applied);
+  alerts_.back().response_index = static_cast<int>(responses_.size()) - 1;
+  return out_;
 }
 
 const SupervisorStep& Supervisor::step(const JointSample& s, const DetectorResult& det,

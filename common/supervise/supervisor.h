@@ -24,8 +24,9 @@
 
 namespace rfdi {
 
+// kSafeStop is the response to a lost service (DESIGN.md section 4): every joint braked, power on.
 enum class Action : uint8_t { kNone, kBrakeHold, kCutBrakeStop, kDerate, kContinueHealthy,
-                              kControlledStop };
+                              kControlledStop, kSafeStop };
 enum class Severity : uint8_t { kInfo, kWarning, kCritical };
 [[nodiscard]] std::string_view action_name(Action a);
 [[nodiscard]] std::string_view severity_name(Severity s);
@@ -79,6 +80,15 @@ struct Alert {
   Action response = Action::kNone;
   bool applied = false;
   bool acknowledged = false;
+  int response_index = -1;  // the Response this alert announces, or -1
+};
+
+// The supervisor's history as the report reads it: the supervisor's own vectors in sim, the
+// recorder's copies of the events it received over DDS in the distributed system.
+struct SupervisorRecord {
+  const std::vector<Diagnosis>& diagnoses;
+  const std::vector<Response>& responses;
+  const std::vector<Alert>& alerts;
 };
 
 // What one step produced: counts index the history vectors from their previous sizes.
@@ -97,11 +107,18 @@ class Supervisor {
   // Marks alert `id` acknowledged; false if there is no such alert.
   bool acknowledge(uint64_t id);
 
+  // A service stopped answering (heartbeat or stream silent): raises a critical alert naming it and,
+  // with apply_responses, a safe stop (every joint braked) in force from step k + L. `k` is the
+  // last step the supervisor processed. Allocates (an alert's text).
+  const SupervisorStep& service_lost(const std::string& service, const std::string& why,
+                                     int64_t k, double t);
+
   [[nodiscard]] const std::vector<Diagnosis>& diagnoses() const { return diagnoses_; }
   [[nodiscard]] const std::vector<Response>& responses() const { return responses_; }
   [[nodiscard]] const std::vector<Alert>& alerts() const { return alerts_; }
   [[nodiscard]] FaultClass current_class(int joint) const { return current_[joint].cls; }
   [[nodiscard]] const AccommodationCommand& command() const { return cmd_; }
+  [[nodiscard]] SupervisorRecord record() const { return {diagnoses_, responses_, alerts_}; }
 
  private:
   void raise(Severity sev, int joint, FaultClass cls, int64_t k, double t, std::string text,

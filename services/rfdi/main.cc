@@ -1,4 +1,5 @@
-// rfdi: the command-line tool. `rfdi sim` runs a whole scenario in one process.
+// rfdi: the command-line tool. `rfdi sim` runs a whole scenario in one process; `rfdi run` runs it
+// on the distributed system; `rfdi alerts` and `rfdi ack` are the operator's console.
 //
 // Exit status: 0 success, 1 a run-time failure (e.g. an output that cannot be written),
 // 2 bad input (flags, configuration, fault specifications) — reported before anything runs.
@@ -15,33 +16,22 @@
 #include "common/report/report.h"
 #include "common/sim/simulation.h"
 #include "services/rfdi/summary.h"
-#include "services/rfdi/trace.h"
+#include "common/report/trace.h"
+#include "services/common/service.h"
+#include "services/rfdi/console.h"
+#include "services/rfdi/run.h"
 
 namespace {
 
 struct SimFlags {
-  std::vector<std::string> configs, sets, faults, mismatches;
+  rfdi::ConfigFlags config;
   std::string report, trace;
-  double noise_scale = -1, duration = -1;
-  int64_t seed = -1;
 };
-
-rfdi::SystemParams load(const SimFlags& f) {
-  rfdi::ConfigBuilder b;
-  for (const auto& c : f.configs) b.add_file(c);
-  for (const auto& s : f.sets) b.set(s);
-  for (const auto& m : f.mismatches) b.add_mismatch(m);
-  if (f.noise_scale >= 0) b.set("plant.sensors.noise_scale=" + std::to_string(f.noise_scale), "--noise-scale");
-  if (f.duration >= 0) b.set("run.duration_s=" + std::to_string(f.duration), "--duration");
-  if (f.seed >= 0) b.set("run.seed=" + std::to_string(f.seed), "--seed");
-  for (const auto& x : f.faults) b.add_fault(x);
-  return b.build();
-}
 
 int run_sim(const SimFlags& f) {
   rfdi::SystemParams p;
   try {
-    p = load(f);
+    p = rfdi::load_config(f.config);
   } catch (const rfdi::ConfigError& e) {
     std::cerr << "rfdi sim: " << e.what() << (std::string(e.what()).back() == '\n' ? "" : "\n");
     return 2;
@@ -54,7 +44,11 @@ int run_sim(const SimFlags& f) {
     const int64_t tick = std::max<int64_t>(1, p.steps / 50);
     const auto t0 = std::chrono::steady_clock::now();
     sim.run([&](const rfdi::StepView& v) {
-      if (trace) trace->write(v);
+      if (trace) {
+        std::array<rfdi::FaultClass, rfdi::kMaxJoints> classes{};
+        for (int i = 0; i < v.sample.q.size(); ++i) classes[i] = v.supervisor.current_class(i);
+        trace->write({v.sample, v.truth, v.command, v.detection, v.signature, classes.data()});
+      }
       if (bar && v.sample.k % tick == 0) {
         const int done = static_cast<int>(50 * v.sample.k / p.steps);
         std::fprintf(stderr, "\r[%-50s] %5.1f s", std::string(done, '#').c_str(), v.sample.t);
@@ -64,8 +58,8 @@ int run_sim(const SimFlags& f) {
     if (bar) std::fprintf(stderr, "\r%*s\r", 70, "");
     if (trace) trace->finish();
     const rfdi::Json report =
-        rfdi::make_report(p, "sim", sim.steps_done(), sim.evaluator(), sim.supervisor(),
-                          sim.identifier().method(), {wall, sim.steps_done() * p.dt});
+        rfdi::make_report(p, "sim", sim.steps_done(), sim.evaluator(), sim.supervisor().record(),
+                          sim.identifier().method(), {wall, sim.steps_done() * p.dt, {}});
     const std::string text = report.dump(2) + "\n";
     if (!f.report.empty()) {
       rfdi::write_file_atomically(f.report, text);
@@ -89,20 +83,36 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   SimFlags f;
   auto* sim = app.add_subcommand("sim", "Run a scenario in one process and write its report");
-  sim->add_option("--config", f.configs, "Configuration file (text protobuf); repeatable, later wins")
-      ->check(CLI::ExistingFile);
-  sim->add_option("--set", f.sets, "Override one field: PATH=VALUE (repeatable)");
-  sim->add_option("--fault", f.faults,
-                  "Inject a fault: joint=N,type=free_swinging|locked|ramp|saturated[,onset=S]"
-                  "[,slope=X][,tau_max=X] (repeatable; replaces the configured faults)");
-  sim->add_option("--model-mismatch", f.mismatches,
-                  "Scale a true plant parameter: NAME=FACTOR, NAME in p1 p2 p3 fd1 fd2 fs1 fs2");
-  sim->add_option("--noise-scale", f.noise_scale, "Scale sensor noise and quantization")
-      ->check(CLI::NonNegativeNumber);
-  sim->add_option("--seed", f.seed, "Random seed")->check(CLI::NonNegativeNumber);
-  sim->add_option("--duration", f.duration, "Run length, s")->check(CLI::PositiveNumber);
+  rfdi::add_config_flags(*sim, f.config, false);
   sim->add_option("--report", f.report, "Write the JSON report here (default: stdout)");
   sim->add_option("--trace", f.trace, "Write every step as CSV here");
+
+  rfdi::RunFlags rf;
+  auto* run = app.add_subcommand(
+      "run", "Run a scenario on the distributed system: the six services over Fast DDS");
+  rfdi::add_config_flags(*run, rf.config, true);
+  run->add_option("--report", rf.report, "Have the recorder write the JSON report here");
+  run->add_option("--trace", rf.trace, "Have the recorder write every step as CSV here");
+  run->add_option("--run-dir", rf.run_dir,
+                  "Directory for the run's configuration, logs and service list (default: a new "
+                  "/tmp/rfdi-run-* directory)");
+  run->add_option("--linger", rf.linger_s,
+                  "Realtime: seconds the survivors keep running after a service dies")
+      ->check(CLI::NonNegativeNumber);
+
+  rfdi::ConsoleFlags cf;
+  auto* alerts = app.add_subcommand("alerts", "Show the supervisor's alerts (also those raised before)");
+  auto* ack = app.add_subcommand("ack", "Acknowledge an alert and wait for the supervisor to confirm");
+  for (auto* c : {alerts, ack}) {
+    c->add_option("--domain", cf.domain, "DDS domain id")->check(CLI::Range(0, 232));
+    c->add_option("--profile", cf.profile, "Fast DDS XML profile file (default deploy/dds/local.xml)")
+        ->check(CLI::ExistingFile);
+    c->add_option("--wait", cf.wait_s, "Seconds to wait for discovery")->check(CLI::PositiveNumber);
+  }
+  alerts->add_flag("--follow,-f", cf.follow, "Keep printing alerts and updates until Ctrl-C");
+  ack->add_option("id", cf.id, "Alert id")->required()->check(CLI::PositiveNumber);
+  ack->add_option("--who", cf.who, "Who acknowledges (default: the user name)");
+
   std::vector<std::string> summary_reports;
   auto* summary = app.add_subcommand("summary", "Print a table of detection and identification results");
   summary->add_option("reports", summary_reports, "Report files (JSON)")->required();
@@ -115,6 +125,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (sim->parsed()) return run_sim(f);
+  if (run->parsed()) return rfdi::run_system(rf);
+  if (alerts->parsed()) return rfdi::show_alerts(cf);
+  if (ack->parsed()) return rfdi::acknowledge_alert(cf);
   if (summary->parsed()) return rfdi::print_summary(summary_reports);
   return 2;
 }

@@ -22,8 +22,8 @@ SystemParams load(const std::string& scenario, const std::vector<std::string>& s
 Json run(const SystemParams& p) {
   Simulation sim(p);
   sim.run();
-  return make_report(p, "sim", sim.steps_done(), sim.evaluator(), sim.supervisor(),
-                     sim.identifier().method(), {0.0, p.duration_s});
+  return make_report(p, "sim", sim.steps_done(), sim.evaluator(), sim.supervisor().record(),
+                     sim.identifier().method(), {0.0, p.duration_s, {}});
 }
 
 TEST(FaultFree, NoDetectionForSeedsOneToTen) {

@@ -1,4 +1,4 @@
-#include "services/rfdi/trace.h"
+#include "common/report/trace.h"
 
 #include <cerrno>
 #include <cstring>
@@ -10,7 +10,8 @@ TraceWriter::TraceWriter(std::string path, int n) : path_(std::move(path)), tmp_
   f_ = std::fopen(tmp_.c_str(), "w");
   if (f_ == nullptr) throw std::runtime_error(path_ + ": cannot write: " + std::strerror(errno));
   std::fputs("t", f_);
-  for (const char* col : {"q", "dq", "tau", "eps", "D", "zeta_hat", "zeta_hat_tau", "zeta", "class"}) {
+  for (const char* col : {"q", "dq", "tau", "eps", "D", "zeta_hat", "zeta_hat_tau", "zeta",
+                          "dq_true", "held", "brake", "class"}) {
     for (int i = 1; i <= n_; ++i) std::fprintf(f_, ",%s%d", col, i);
   }
   std::fputc('\n', f_);
@@ -23,7 +24,7 @@ TraceWriter::~TraceWriter() {
   }
 }
 
-void TraceWriter::write(const StepView& v) {
+void TraceWriter::write(const TraceRow& v) {
   std::fprintf(f_, "%.3f", v.sample.t);
   auto put = [&](const Vec& x) {
     for (int i = 0; i < n_; ++i) std::fprintf(f_, ",%.9g", x[i]);
@@ -36,8 +37,11 @@ void TraceWriter::write(const StepView& v) {
   put(v.signature.zeta_hat);
   put(v.signature.zeta_tau);
   put(v.truth.zeta);
+  put(v.truth.dq);
+  for (int i = 0; i < n_; ++i) std::fprintf(f_, ",%d", v.truth.held[i] ? 1 : 0);
+  for (int i = 0; i < n_; ++i) std::fprintf(f_, ",%d", v.command.brake[i] ? 1 : 0);
   for (int i = 0; i < n_; ++i) {
-    std::fprintf(f_, ",%s", std::string(fault_class_name(v.supervisor.current_class(i))).c_str());
+    std::fprintf(f_, ",%s", std::string(fault_class_name(v.classes[i])).c_str());
   }
   std::fputc('\n', f_);
 }

@@ -1,0 +1,47 @@
+#include "common/dds/health.h"
+
+#include <unistd.h>
+
+#include "common/dds/names.h"
+#include "idl/rfdiPubSubTypes.h"
+
+namespace rfdi::dds {
+
+HealthWriter::HealthWriter(Node& node, const std::string& name, double period_s)
+    : writer_(node.writer<msg::HeartbeatPubSubType>(topic::kHealth, profile::kHealthWriter)),
+      period_(std::chrono::nanoseconds(static_cast<int64_t>(period_s * 1e9))) {
+  beat_.name(name);
+  beat_.pid(static_cast<uint32_t>(getpid()));
+  beat_.state(msg::STARTING);
+  beat_.last_step(-1);
+}
+
+void HealthWriter::tick(Clock::time_point now, bool force) {
+  if (!force && now - last_ < period_) return;
+  last_ = now;
+  writer_->write(&beat_);
+}
+
+std::chrono::nanoseconds HealthWriter::until_due(Clock::time_point now) const {
+  return std::max(std::chrono::nanoseconds(0),
+                  std::chrono::duration_cast<std::chrono::nanoseconds>(last_ + period_ - now));
+}
+
+HealthMonitor::HealthMonitor(Node& node)
+    : reader_(node.reader<msg::HeartbeatPubSubType>(topic::kHealth, profile::kHealthReader)) {}
+
+void HealthMonitor::update(Clock::time_point now) {
+  drain(reader_, buf_, [&](const msg::Heartbeat& h) {
+    Peer& p = peers_[h.name().to_string()];
+    p.last = h;
+    p.seen = now;
+    p.lost = false;
+  });
+}
+
+const HealthMonitor::Peer* HealthMonitor::peer(const std::string& name) const {
+  auto it = peers_.find(name);
+  return it == peers_.end() ? nullptr : &it->second;
+}
+
+}  // namespace rfdi::dds

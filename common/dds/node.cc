@@ -1,0 +1,137 @@
+#include "common/dds/node.h"
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+
+#include "common/dds/names.h"
+
+namespace rfdi::dds {
+
+using eprosima::fastrtps::types::ReturnCode_t;
+
+Node::Node(const std::string& name, int domain, const std::string& profile_file,
+           std::chrono::nanoseconds poll)
+    : poll_(poll) {
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  fdds::DomainParticipantFactoryQos fqos;
+  factory->get_qos(fqos);
+  fqos.entity_factory().autoenable_created_entities = false;
+  factory->set_qos(fqos);
+  if (!profile_file.empty()) {
+    if (factory->load_XML_profiles_file(profile_file) != ReturnCode_t::RETCODE_OK) {
+      throw DdsError(profile_file + ": cannot load the Fast DDS XML profiles");
+    }
+    have_profiles_ = true;
+  }
+  fdds::DomainParticipantQos qos;
+  if (have_profiles_) {
+    if (factory->get_participant_qos_from_profile(profile::kParticipant, qos) !=
+        ReturnCode_t::RETCODE_OK) {
+      throw DdsError(profile_file + ": no participant profile '" + profile::kParticipant + "'");
+    }
+  } else {
+    qos = factory->get_default_participant_qos();
+  }
+  qos.name(name);
+  participant_ = factory->create_participant(domain, qos);
+  if (participant_ == nullptr) {
+    throw DdsError("cannot create a DDS participant on domain " + std::to_string(domain));
+  }
+  publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  if (publisher_ == nullptr || subscriber_ == nullptr) {
+    throw DdsError("cannot create a DDS publisher or subscriber");
+  }
+  waitset_.attach_condition(guard_);
+}
+
+Node::~Node() {
+  for (auto* r : readers_) waitset_.detach_condition(r->get_statuscondition());
+  waitset_.detach_condition(guard_);
+  if (participant_ != nullptr) {
+    participant_->delete_contained_entities();
+    fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+  }
+}
+
+fdds::Topic* Node::create_topic(const std::string& name, const std::string& type) {
+  auto* t = participant_->create_topic(name, type, fdds::TOPIC_QOS_DEFAULT);
+  if (t == nullptr) throw DdsError("cannot create topic " + name);
+  return t;
+}
+
+fdds::DataWriter* Node::create_writer(fdds::Topic* topic, const std::string& profile) {
+  fdds::DataWriter* w = nullptr;
+  if (have_profiles_) {
+    w = publisher_->create_datawriter_with_profile(topic, profile);
+  } else {
+    fdds::DataWriterQos qos = fdds::DATAWRITER_QOS_DEFAULT;
+    qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    const bool event = profile == profile::kEventWriter || profile == profile::kHealthWriter;
+    qos.durability().kind = event ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
+    qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+    qos.history().depth = event ? 1 : 1000;
+    w = publisher_->create_datawriter(topic, qos);
+  }
+  if (w == nullptr) {
+    throw DdsError("cannot create a writer on " + topic->get_name() + " with profile '" + profile + "'");
+  }
+  return w;
+}
+
+fdds::DataReader* Node::create_reader(fdds::Topic* topic, const std::string& profile) {
+  fdds::DataReader* r = nullptr;
+  if (have_profiles_) {
+    r = subscriber_->create_datareader_with_profile(topic, profile);
+  } else {
+    fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
+    qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    const bool event = profile == profile::kEventReader || profile == profile::kHealthReader;
+    qos.durability().kind = event ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
+    qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+    qos.history().depth = event ? 1 : 1000;
+    r = subscriber_->create_datareader(topic, qos);
+  }
+  if (r == nullptr) {
+    throw DdsError("cannot create a reader on " + topic->get_name() + " with profile '" + profile + "'");
+  }
+  if (poll_.count() == 0) {
+    r->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
+    waitset_.attach_condition(r->get_statuscondition());
+    readers_.push_back(r);
+  }
+  return r;
+}
+
+void Node::enable() {
+  if (participant_->enable() != ReturnCode_t::RETCODE_OK) {
+    throw DdsError("cannot enable the DDS participant");
+  }
+}
+
+void Node::wait(std::chrono::nanoseconds timeout) {
+  if (stop_.load()) return;
+  fdds::ConditionSeq active;
+  if (poll_.count() > 0) timeout = std::min(timeout, poll_);
+  const auto ns = std::max<int64_t>(0, timeout.count());
+  waitset_.wait(active, eprosima::fastrtps::Duration_t(static_cast<int32_t>(ns / 1000000000),
+                                         static_cast<uint32_t>(ns % 1000000000)));
+}
+
+void Node::stop() {
+  stop_.store(true);
+  guard_.set_trigger_value(true);
+}
+
+int Node::matched(fdds::DataWriter* w) {
+  fdds::PublicationMatchedStatus st;
+  w->get_publication_matched_status(st);
+  return st.current_count;
+}
+
+int Node::matched(fdds::DataReader* r) {
+  fdds::SubscriptionMatchedStatus st;
+  r->get_subscription_matched_status(st);
+  return st.current_count;
+}
+
+}  // namespace rfdi::dds

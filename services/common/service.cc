@@ -1,0 +1,139 @@
+#include "services/common/service.h"
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <iostream>
+#include <thread>
+
+#include "common/config/config.h"
+#include "common/dds/node.h"
+#include "services/common/log.h"
+
+#ifndef RFDI_SOURCE_DIR
+#define RFDI_SOURCE_DIR "."
+#endif
+
+namespace rfdi {
+
+void add_config_flags(CLI::App& app, ConfigFlags& f, bool dds) {
+  app.add_option("--config", f.configs, "Configuration file (text protobuf); repeatable, later wins")
+      ->check(CLI::ExistingFile);
+  app.add_option("--set", f.sets, "Override one field: PATH=VALUE (repeatable)");
+  app.add_option("--fault", f.faults,
+                 "Inject a fault: joint=N,type=free_swinging|locked|ramp|saturated[,onset=S]"
+                 "[,slope=X][,tau_max=X] (repeatable; replaces the configured faults)");
+  app.add_option("--model-mismatch", f.mismatches,
+                 "Scale a true plant parameter: NAME=FACTOR, NAME in p1 p2 p3 fd1 fd2 fs1 fs2");
+  app.add_option("--noise-scale", f.noise_scale, "Scale sensor noise and quantization")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--seed", f.seed, "Random seed")->check(CLI::NonNegativeNumber);
+  app.add_option("--duration", f.duration, "Run length, s")->check(CLI::PositiveNumber);
+  if (dds) {
+    app.add_option("--domain", f.domain, "DDS domain id (0-232; overrides dds.domain)")
+        ->check(CLI::Range(0, 232));
+    app.add_option("--profile", f.profile,
+                   "Fast DDS XML profile file (overrides dds.profile_file), e.g. deploy/dds/local.xml")
+        ->check(CLI::ExistingFile);
+    app.add_option("--mode", f.mode, "lockstep or realtime (overrides run.mode)");
+  }
+}
+
+std::string default_profile() {
+  const std::string local = std::string(RFDI_SOURCE_DIR) + "/deploy/dds/local.xml";
+  return access(local.c_str(), R_OK) == 0 ? local : std::string();
+}
+
+SystemParams load_config(const ConfigFlags& f, config::Config* merged) {
+  ConfigBuilder b;
+  for (const auto& c : f.configs) b.add_file(c);
+  for (const auto& s : f.sets) b.set(s);
+  for (const auto& m : f.mismatches) b.add_mismatch(m);
+  if (f.noise_scale >= 0) b.set("plant.sensors.noise_scale=" + std::to_string(f.noise_scale), "--noise-scale");
+  if (f.duration >= 0) b.set("run.duration_s=" + std::to_string(f.duration), "--duration");
+  if (f.seed >= 0) b.set("run.seed=" + std::to_string(f.seed), "--seed");
+  if (f.domain >= 0) b.set("dds.domain=" + std::to_string(f.domain), "--domain");
+  if (!f.profile.empty()) b.set("dds.profile_file=" + f.profile, "--profile");
+  if (!f.mode.empty()) b.set("run.mode=" + f.mode, "--mode");
+  for (const auto& x : f.faults) b.add_fault(x);
+  SystemParams p = b.build();
+  if (merged != nullptr) *merged = b.config();
+  return p;
+}
+
+int service_main(int argc, char** argv, const std::string& name,
+                 const std::function<void(CLI::App&)>& extra, const ServiceFactory& make) {
+  CLI::App app{"rfdi-" + name + ": the " + name + " service of rfdi"};
+  ConfigFlags flags;
+  std::string log_json;
+  add_config_flags(app, flags, true);
+  app.add_option("--log-json", log_json, "Also write the log here, one JSON object per line");
+  if (extra) extra(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  SystemParams p;
+  try {
+    p = load_config(flags);
+  } catch (const ConfigError& e) {
+    std::string what = e.what();
+    if (!what.empty() && what.back() == '\n') what.pop_back();
+    std::cerr << "rfdi-" << name << ": " << what << "\n";
+    return 2;
+  }
+  // Signals go to one thread, which asks the service to stop; every other thread (Fast DDS's
+  // included, created later) has them blocked.
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  std::shared_ptr<spdlog::logger> log;
+  try {
+    log = make_logger(name, log_json);
+  } catch (const std::exception& e) {
+    std::cerr << "rfdi-" << name << ": " << e.what() << "\n";
+    return 2;
+  }
+  std::unique_ptr<Service> svc;
+  try {
+    svc = make(p, log, app);
+  } catch (const std::invalid_argument& e) {
+    log->error("bad configuration: {}", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    log->error("cannot start: {}", e.what());
+    return 1;
+  }
+  std::atomic<bool> done{false};
+  std::thread signals([&] {
+    int sig = 0;
+    sigwait(&set, &sig);
+    if (!done.load()) {
+      log->info("{} received: stopping", sig == SIGINT ? "SIGINT" : "SIGTERM");
+      svc->stop();
+    }
+  });
+  int status = 1;
+  try {
+    status = svc->run();
+  } catch (const std::exception& e) {
+    log->error("failed: {}", e.what());
+    status = 1;
+  }
+  // Wake the signal thread if no signal came.
+  done.store(true);
+  pthread_kill(signals.native_handle(), SIGTERM);
+  signals.join();
+  svc.reset();
+  log->info("exit status {}", status);
+  return status;
+}
+
+}  // namespace rfdi

@@ -1,0 +1,54 @@
+// What every rfdi process shares: the configuration flags of `rfdi sim` (--config, --set,
+// --fault, --model-mismatch, --seed, --duration, --noise-scale) plus --domain, --profile and
+// --mode; and the life of a service process: flags parsed, configuration loaded (status 2 and
+// the loader's message if it is bad), SIGINT/SIGTERM mapped to Service::stop() by a signal thread,
+// status 1 if the service fails.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <spdlog/spdlog.h>
+
+#include "common/config/rfdi_config.pb.h"
+#include "common/config/system_params.h"
+
+namespace rfdi {
+
+struct ConfigFlags {
+  std::vector<std::string> configs, sets, faults, mismatches;
+  double noise_scale = -1, duration = -1;
+  int64_t seed = -1;
+  int domain = -1;
+  std::string profile, mode;
+};
+
+// Adds the configuration flags to `app`; `dds` adds --domain, --profile and --mode.
+void add_config_flags(CLI::App& app, ConfigFlags& f, bool dds);
+// Layers the configuration the flags name; `merged` (optional) receives the layered protobuf.
+// Throws ConfigError.
+[[nodiscard]] SystemParams load_config(const ConfigFlags& f, config::Config* merged = nullptr);
+
+// deploy/dds/local.xml of the source tree this binary was built from, if it is there; else "".
+[[nodiscard]] std::string default_profile();
+
+class Service {
+ public:
+  virtual ~Service() = default;
+  // Runs until the work is done and stop() is called; returns the exit status.
+  virtual int run() = 0;
+  // Thread-safe.
+  virtual void stop() = 0;
+};
+
+using ServiceFactory = std::function<std::unique_ptr<Service>(
+    const SystemParams&, std::shared_ptr<spdlog::logger>, CLI::App&)>;
+
+// main() of a service: `extra` may add service-specific flags before parsing.
+int service_main(int argc, char** argv, const std::string& name,
+                 const std::function<void(CLI::App&)>& extra, const ServiceFactory& make);
+
+}  // namespace rfdi

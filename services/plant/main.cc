@@ -1,0 +1,282 @@
+// rfdi-plant: the simulated arm (common/plant) on DDS. Publishes rfdi/plant/state and
+// rfdi/plant/truth every step and applies the controller's rfdi/control/torque.
+//   lockstep: state k, then wait for the torque answering k, then advance.
+//   realtime: paced by CLOCK_MONOTONIC at 1/dt; a command that has not arrived by its step's
+//             deadline is a miss: the last torque is held, and after plant.command_miss_limit
+//             consecutive misses every joint is braked (latched; the arm stays braked).
+// It starts a run only when every other service reports READY (their readers matched).
+#include <sys/resource.h>
+
+#include <chrono>
+#include <thread>
+
+#include "common/dds/health.h"
+#include "common/dds/names.h"
+#include "common/dds/translate.h"
+#include "common/sim/simulation.h"
+#include "common/util/histogram.h"
+#include "idl/rfdiPubSubTypes.h"
+#include "services/common/log.h"
+#include "services/common/peers.h"
+#include "services/common/service.h"
+
+namespace rfdi {
+namespace {
+
+using namespace std::chrono_literals;
+using dds::Clock;
+
+double cpu_seconds() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+         static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-6;
+}
+
+std::string joint_list(const JointMask& m, int n) {
+  std::string s;
+  for (int i = 0; i < n; ++i) {
+    if (m[i]) s += (s.empty() ? "" : ",") + std::to_string(i + 1);
+  }
+  return s.empty() ? "none" : s;
+}
+
+class PlantService : public Service {
+ public:
+  PlantService(const SystemParams& p, std::shared_ptr<spdlog::logger> log)
+      : p_(p),
+        log_(std::move(log)),
+        node_("rfdi-plant", p.dds_domain, p.dds_profile_file),
+        plant_(make_plant_robot(p), p.plant),
+        n_(static_cast<int>(p.plant.q0.size())),
+        state_w_(node_.writer<msg::JointStatePubSubType>(dds::topic::kState, dds::profile::kStateWriter)),
+        truth_w_(node_.writer<msg::PlantTruthPubSubType>(dds::topic::kTruth, dds::profile::kStreamWriter)),
+        torque_r_(node_.reader<msg::TorqueCommandPubSubType>(dds::topic::kTorque, dds::profile::kStreamReader)),
+        health_(node_, dds::service::kPlant, p.heartbeat_period_s),
+        peers_(node_),
+        rejects_(*log_, dds::topic::kTorque) {
+    held_cmd_.k = -1;
+    held_cmd_.tau = Vec::Zero(n_);
+  }
+
+  void stop() override { node_.stop(); }
+
+  int run() override {
+    node_.enable();
+    if (!wait_for_peers()) return node_.stopped() ? 0 : 1;
+    health_.beat().state(msg::RUNNING);
+    health_.tick(Clock::now(), true);
+    log_->info("running {} steps in {} mode (start-up took {:.2f} s of CPU)", p_.steps, p_.mode,
+               cpu_seconds());
+    const bool completed = p_.mode == "realtime" ? run_realtime() : run_lockstep();
+    update_beat();
+    health_.beat().state(completed ? msg::FINISHED : msg::SHUTTING_DOWN);
+    health_.tick(Clock::now(), true);
+    log_->info("{} {} steps; step period p50 {:.1f} us, p99 {:.1f} us, max {:.1f} us; {} missed "
+               "commands; {} dropped inputs",
+               completed ? "finished" : "stopped after", plant_.step_index(),
+               periods_.quantile(0.5), periods_.quantile(0.99), periods_.max(), misses_,
+               rejects_.count());
+    while (!node_.stopped()) {
+      node_.wait(health_.until_due(Clock::now()));
+      beat(Clock::now());
+    }
+    return 0;
+  }
+
+ private:
+  bool wait_for_peers() {
+    const auto give_up = Clock::now() + 60s;
+    std::string last_missing;
+    while (!node_.stopped()) {
+      const auto now = Clock::now();
+      peers_.update(now);
+      const bool mine = dds::Node::matched(state_w_) >= dds::readers::kState &&
+                        dds::Node::matched(truth_w_) >= dds::readers::kTruth &&
+                        dds::Node::matched(torque_r_) >= 1;
+      if (mine) health_.beat().state(msg::READY);
+      health_.tick(now);
+      const std::string missing = peers_not_ready(peers_, dds::service::kPlant);
+      if (mine && missing.empty()) return true;
+      if (missing != last_missing) {
+        if (!missing.empty()) log_->info("waiting for: {}", missing);
+        last_missing = missing;
+      }
+      if (now > give_up) {
+        log_->error("no run: after 60 s still waiting for {}",
+                    missing.empty() ? std::string("my readers and writers to match") : missing);
+        return false;
+      }
+      node_.wait(std::min<std::chrono::nanoseconds>(health_.until_due(now), 5ms));
+    }
+    return false;
+  }
+
+  void publish() {
+    const auto now = Clock::now();
+    if (published_once_) {
+      periods_.add(std::chrono::duration<double, std::micro>(now - last_publish_).count());
+    }
+    published_once_ = true;
+    last_publish_ = now;
+    dds::to_msg(plant_.sample(), state_msg_);
+    dds::to_msg(plant_.truth(), truth_msg_);
+    state_w_->write(&state_msg_);
+    truth_w_->write(&truth_msg_);
+  }
+
+  // Takes the waiting torque commands; true if the one answering step k is among them.
+  bool take_command(int64_t k, bool realtime) {
+    bool got = false;
+    dds::drain(torque_r_, torque_msg_, [&](const msg::TorqueCommand& m) {
+      const std::string why = dds::from_msg(m, n_, torque_);
+      if (!why.empty()) return rejects_.reject(m.k(), why);
+      if (torque_.cmd.k == k) {
+        cmd_ = torque_.cmd;
+        got = true;
+      } else if (torque_.cmd.k < k && realtime) {
+        ++late_;  // already counted as a miss when its step passed
+      } else if (torque_.cmd.k < k) {
+        rejects_.reject(torque_.cmd.k, "a step from the past (expected " + std::to_string(k) + ")");
+      } else {
+        rejects_.reject(torque_.cmd.k, "a step not yet sampled (at " + std::to_string(k) + ")");
+      }
+    });
+    return got;
+  }
+
+  void update_beat() {
+    auto& b = health_.beat();
+    b.last_step(plant_.step_index());
+    b.steps(static_cast<uint64_t>(plant_.step_index()));
+    b.rejected(rejects_.count());
+    b.deadline_misses(misses_);
+    fill_period_stats(b, periods_);
+  }
+
+  // Publishes the heartbeat if one is due (the statistics are computed only then). Also takes
+  // the others' heartbeats: a reader left with data would keep waking the wait set.
+  void beat(Clock::time_point now) {
+    peers_.update(now);
+    if (health_.until_due(now).count() > 0) return;
+    update_beat();
+    health_.tick(now);
+  }
+
+  // Applies cmd_ over [k, k+1], logging brake changes and the arm coming to rest.
+  void advance(const char* why) {
+    if (cmd_.brake != last_brake_) {
+      JointMask on{};
+      for (int i = 0; i < n_; ++i) on[i] = cmd_.brake[i] && !last_brake_[i];
+      if (joint_list(on, n_) != "none") {
+        log_->warn("brakes engaged on joint(s) {} at step {} ({})", joint_list(on, n_),
+                   plant_.step_index(), why);
+      }
+      last_brake_ = cmd_.brake;
+    }
+    plant_.step(cmd_);
+    bool all_held = true;
+    for (int i = 0; i < n_; ++i) all_held &= plant_.truth().held[i];
+    if (all_held && !at_rest_logged_) {
+      log_->warn("arm at rest: every joint held at step {}", plant_.step_index());
+    }
+    at_rest_logged_ = all_held;
+  }
+
+  bool run_lockstep() {
+    while (plant_.step_index() < p_.steps) {
+      const int64_t k = plant_.step_index();
+      publish();
+      bool got = false;
+      while (!got) {
+        if (node_.stopped()) return false;
+        got = take_command(k, false);
+        if (got) break;
+        beat(Clock::now());
+        node_.wait(health_.until_due(Clock::now()));
+      }
+      advance("command");
+      beat(Clock::now());
+    }
+    return true;
+  }
+
+  bool run_realtime() {
+    const auto dt = std::chrono::nanoseconds(static_cast<int64_t>(p_.dt * 1e9));
+    const auto margin = std::min<std::chrono::nanoseconds>(dt / 5, 200us);
+    const auto t0 = Clock::now() + 2ms;
+    log_->info("realtime: step 0 at mono_ns {}",
+               std::chrono::duration_cast<std::chrono::nanoseconds>(t0.time_since_epoch()).count());
+    int consecutive = 0;
+    bool watchdog = false;
+    while (plant_.step_index() < p_.steps) {
+      if (node_.stopped()) return false;
+      const int64_t k = plant_.step_index();
+      std::this_thread::sleep_until(t0 + k * dt);
+      publish();
+      const auto deadline = t0 + (k + 1) * dt - margin;
+      bool got = take_command(k, true);
+      while (!got && !node_.stopped()) {
+        const auto now = Clock::now();
+        if (now >= deadline) break;
+        node_.wait(std::min<std::chrono::nanoseconds>(deadline - now, health_.until_due(now)));
+        got = take_command(k, true);
+        beat(Clock::now());
+      }
+      if (got) {
+        consecutive = 0;
+        held_cmd_ = cmd_;
+      } else {
+        ++misses_;
+        ++consecutive;
+        cmd_ = held_cmd_;  // the last torque, held
+        if (consecutive >= p_.command_miss_limit && !watchdog) {
+          watchdog = true;
+          log_->error("no torque command for {} consecutive steps (step {}): braking every joint",
+                      consecutive, k);
+        }
+      }
+      if (watchdog) {
+        cmd_.tau.setZero();
+        for (int i = 0; i < n_; ++i) cmd_.brake[i] = true;
+      }
+      cmd_.k = k;
+      advance(got && !watchdog ? "command" : watchdog ? "watchdog" : "held command");
+      beat(Clock::now());
+    }
+    return true;
+  }
+
+  const SystemParams p_;
+  std::shared_ptr<spdlog::logger> log_;
+  dds::Node node_;
+  Plant plant_;
+  int n_;
+  dds::fdds::DataWriter* state_w_;
+  dds::fdds::DataWriter* truth_w_;
+  dds::fdds::DataReader* torque_r_;
+  dds::HealthWriter health_;
+  dds::HealthMonitor peers_;
+  RejectLog rejects_;
+  msg::JointState state_msg_;
+  msg::PlantTruth truth_msg_;
+  msg::TorqueCommand torque_msg_;
+  dds::TorqueStep torque_;
+  TorqueCommand cmd_, held_cmd_;
+  JointMask last_brake_{};
+  bool at_rest_logged_ = false;
+  PeriodHistogram periods_;
+  bool published_once_ = false;
+  Clock::time_point last_publish_{};
+  uint64_t misses_ = 0, late_ = 0;
+};
+
+}  // namespace
+}  // namespace rfdi
+
+int main(int argc, char** argv) {
+  return rfdi::service_main(argc, argv, rfdi::dds::service::kPlant, {},
+                            [](const rfdi::SystemParams& p, auto log, CLI::App&) {
+                              return std::make_unique<rfdi::PlantService>(p, log);
+                            });
+}

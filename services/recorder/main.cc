@@ -1,0 +1,355 @@
+// rfdi-recorder: scores a run from the topics, with the same Evaluator and report code as
+// `rfdi sim`, and writes the JSON report (and, if asked, the CSV trace). It joins every stream by
+// step; it scores step k once the supervisor's status has reached k and every diagnosis and
+// alert that status counts has arrived, so it sees exactly what the in-process simulation sees.
+// When the run is complete (and the plant's final heartbeat has given the step statistics) it
+// writes the report and exits 0. On SIGINT/SIGTERM before that, it writes what it has scored,
+// marked "complete": false in "timing".
+#include <algorithm>
+#include <map>
+
+#include "common/dds/health.h"
+#include "common/dds/names.h"
+#include "common/dds/translate.h"
+#include "common/report/report.h"
+#include "common/report/trace.h"
+#include "common/sim/simulation.h"
+#include "common/util/step_ring.h"
+#include "idl/rfdiPubSubTypes.h"
+#include "services/common/log.h"
+#include "services/common/peers.h"
+#include "services/common/service.h"
+
+namespace rfdi {
+namespace {
+
+namespace fdds = eprosima::fastdds::dds;
+using namespace std::chrono_literals;
+using dds::Clock;
+
+struct Step {
+  bool state = false, truth = false, torque = false, residual = false, signature = false;
+  bool status = false;
+  JointSample sample;
+  PlantTruth truth_v;
+  dds::TorqueStep torque_v;
+  DetectorResult det;
+  Signature sig;
+  msg::SupervisorStatus st;
+  [[nodiscard]] bool complete(bool need_status) const {
+    return state && truth && torque && residual && signature && (status || !need_status);
+  }
+};
+
+class RecorderService : public Service {
+ public:
+  RecorderService(const SystemParams& p, std::shared_ptr<spdlog::logger> log, std::string report,
+                  std::string trace)
+      : p_(p),
+        log_(std::move(log)),
+        report_path_(std::move(report)),
+        node_("rfdi-recorder", p.dds_domain, p.dds_profile_file, std::chrono::milliseconds(5)),
+        n_(static_cast<int>(p.plant.q0.size())),
+        lockstep_(p.mode == "lockstep"),
+        eval_(p_),
+        ring_(8192),
+        state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, dds::profile::kStreamReader)),
+        truth_r_(node_.reader<msg::PlantTruthPubSubType>(dds::topic::kTruth, dds::profile::kStreamReader)),
+        torque_r_(node_.reader<msg::TorqueCommandPubSubType>(dds::topic::kTorque, dds::profile::kStreamReader)),
+        residual_r_(node_.reader<msg::ResidualPubSubType>(dds::topic::kResidual, dds::profile::kStreamReader)),
+        signature_r_(node_.reader<msg::FaultSignaturePubSubType>(dds::topic::kSignature, dds::profile::kStreamReader)),
+        // The supervisor's progress orders the events exactly in lockstep; realtime does without.
+        status_r_(lockstep_ ? node_.reader<msg::SupervisorStatusPubSubType>(dds::topic::kStatus, dds::profile::kStreamReader) : nullptr),
+        diagnosis_r_(node_.reader<msg::FaultDiagnosisPubSubType>(dds::topic::kDiagnosis, dds::profile::kEventReader)),
+        alert_r_(node_.reader<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventReader)),
+        health_(node_, dds::service::kRecorder, p.heartbeat_period_s),
+        peers_(node_),
+        rejects_(*log_, "the recorded topics") {
+    if (!trace.empty()) trace_ = std::make_unique<TraceWriter>(trace, n_);
+    for (int i = 0; i < n_; ++i) classes_[i] = FaultClass::kNone;
+  }
+
+  void stop() override { node_.stop(); }
+
+  int run() override {
+    node_.enable();
+    Clock::time_point finished_at{};
+    while (!node_.stopped()) {
+      drain();
+      process();
+      const auto now = Clock::now();
+      peers_.update(now);
+      if (health_.beat().state() == msg::STARTING && ready()) {
+        health_.beat().state(msg::READY);
+        log_->info("ready");
+      }
+      auto& b = health_.beat();
+      b.last_step(last_k_);
+      b.steps(static_cast<uint64_t>(last_k_ + 1));
+      b.rejected(rejects_.count());
+      health_.tick(now);
+      if (last_k_ == p_.steps - 1) {
+        if (finished_at == Clock::time_point{}) finished_at = now;
+        const auto* plant = peers_.peer(dds::service::kPlant);
+        // The plant's FINISHED heartbeat carries the step statistics; a short grace lets late
+        // alert updates (acknowledgements) in.
+        if ((plant != nullptr && plant->last.state() == msg::FINISHED && now - finished_at > 100ms) ||
+            now - finished_at > 3s) {
+          drain();
+          return write(true) ? 0 : 1;
+        }
+      }
+      node_.wait(std::min<std::chrono::nanoseconds>(health_.until_due(now), 20ms));
+    }
+    drain();
+    process();
+    return write(false) ? 0 : 1;
+  }
+
+ private:
+  bool ready() const {
+    return dds::Node::matched(state_r_) >= 1 && dds::Node::matched(truth_r_) >= 1 &&
+           dds::Node::matched(torque_r_) >= 1 && dds::Node::matched(residual_r_) >= 1 &&
+           dds::Node::matched(signature_r_) >= 1 &&
+           (status_r_ == nullptr || dds::Node::matched(status_r_) >= 1);
+  }
+
+  // The slot of step k for a new sample, or null (and counted) if k is past or out of reach.
+  Step* slot(int64_t k) {
+    if (k <= last_k_ || k > last_k_ + 8000) return nullptr;
+    Step* s = ring_.has(k) ? const_cast<Step*>(ring_.get(k)) : nullptr;
+    if (s == nullptr) {
+      s = &ring_.put(k);
+      s->state = s->truth = s->torque = s->residual = s->signature = s->status = false;
+    }
+    return s;
+  }
+
+  template <typename M, typename T, typename F, typename G>
+  void take(fdds::DataReader* r, M& buf, T& tmp, F parse, G store) {
+    dds::drain(r, buf, [&](const M& m) {
+      const std::string why = parse(m, tmp);
+      if (!why.empty()) return rejects_.reject(m.k(), why);
+      Step* s = slot(m.k());
+      if (s == nullptr) return rejects_.reject(m.k(), "a step from the past");
+      store(*s, tmp);
+    });
+  }
+
+  void drain() {
+    take(state_r_, state_msg_, sample_tmp_,
+         [&](const msg::JointState& m, JointSample& x) { return dds::from_msg(m, n_, x); },
+         [&](Step& s, const JointSample& x) {
+           if (s.state) return rejects_.reject(x.k, "a duplicate state");
+           if (first_state_ == Clock::time_point{}) first_state_ = Clock::now();
+           s.sample = x;
+           s.state = true;
+         });
+    take(truth_r_, truth_msg_, truth_tmp_,
+         [&](const msg::PlantTruth& m, PlantTruth& x) { return dds::from_msg(m, n_, x); },
+         [&](Step& s, const PlantTruth& x) { s.truth_v = x, s.truth = true; });
+    take(torque_r_, torque_msg_, torque_tmp_,
+         [&](const msg::TorqueCommand& m, dds::TorqueStep& x) { return dds::from_msg(m, n_, x); },
+         [&](Step& s, const dds::TorqueStep& x) { s.torque_v = x, s.torque = true; });
+    take(residual_r_, residual_msg_, det_tmp_,
+         [&](const msg::Residual& m, DetectorResult& x) { return dds::from_msg(m, n_, x); },
+         [&](Step& s, const DetectorResult& x) { s.det = x, s.residual = true; });
+    take(signature_r_, signature_msg_, sig_tmp_,
+         [&](const msg::FaultSignature& m, Signature& x) { return dds::from_msg(m, n_, x, method_); },
+         [&](Step& s, const Signature& x) { s.sig = x, s.signature = true; });
+    if (status_r_ != nullptr) take(status_r_, status_msg_, status_tmp_,
+         [&](const msg::SupervisorStatus& m, msg::SupervisorStatus& x) {
+           x = m;
+           return std::string();
+         },
+         [&](Step& s, const msg::SupervisorStatus& x) { s.st = x, s.status = true; });
+    dds::drain(diagnosis_r_, diagnosis_msg_, [&](const msg::FaultDiagnosis& m) {
+      Diagnosis d;
+      const std::string why = dds::from_msg(m, n_, d);
+      if (!why.empty()) return rejects_.reject(m.k(), why);
+      if (m.index() >= diagnoses_.size()) {
+        diagnoses_.resize(m.index() + 1);
+        have_diag_.resize(m.index() + 1, false);
+      }
+      if (!have_diag_[m.index()]) ++diag_count_;
+      have_diag_[m.index()] = true;
+      diagnoses_[m.index()] = d;
+    });
+    dds::drain(alert_r_, alert_msg_, [&](const msg::Alert& m) {
+      dds::AlertEvent e;
+      const std::string why = dds::from_msg(m, n_, e);
+      if (!why.empty()) return rejects_.reject(m.k(), why);
+      const bool is_new = alerts_.count(e.alert.id) == 0;
+      if (is_new && e.alert.id <= dds::kControllerAlertBase) ++supervisor_alerts_;
+      if (!is_new && e.alert.acknowledged && !alerts_[e.alert.id].alert.acknowledged) {
+        log_->info("alert {} acknowledged by {}", e.alert.id, e.acknowledged_by);
+      }
+      if (is_new) log_->info("alert {} from {}: {}", e.alert.id, e.source, e.alert.text);
+      if (e.alert.response_index >= 0) {
+        const auto i = static_cast<size_t>(e.alert.response_index);
+        if (i >= responses_.size()) {
+          responses_.resize(i + 1);
+          have_response_.resize(i + 1, false);
+        }
+        responses_[i] = e.response;
+        have_response_[i] = true;
+      }
+      alerts_[e.alert.id] = std::move(e);
+    });
+  }
+
+  // Scores every step whose data and preceding events are all here, in order.
+  void process() {
+    for (;;) {
+      const int64_t k = last_k_ + 1;
+      const Step* s = ring_.get(k);
+      if (s == nullptr || !s->complete(lockstep_)) return;
+      if (lockstep_ && (diag_count_ < s->st.diagnoses() || supervisor_alerts_ < s->st.alerts())) {
+        return;
+      }
+      score(*s);
+    }
+  }
+
+  void score(const Step& s) {
+    const int64_t k = s.sample.k;
+    // The responses decided by step k, in order: what the supervisor's history held at k.
+    while (scored_responses_.size() < responses_.size() &&
+           have_response_[scored_responses_.size()] &&
+           responses_[scored_responses_.size()].k <= k) {
+      scored_responses_.push_back(responses_[scored_responses_.size()]);
+    }
+    while (next_diag_ < diagnoses_.size() && have_diag_[next_diag_] &&
+           diagnoses_[next_diag_].k <= k) {
+      classes_[diagnoses_[next_diag_].joint] = diagnoses_[next_diag_].cls;
+      ++next_diag_;
+    }
+    Reference ref;
+    ref.q = s.torque_v.q_ref;
+    eval_.add(s.sample, s.truth_v, ref, s.det, s.sig, scored_responses_, s.torque_v.in_force);
+    if (trace_) {
+      trace_->write({s.sample, s.truth_v, s.torque_v.cmd, s.det, s.sig, classes_.data()});
+    }
+    ring_.erase(k);
+    last_k_ = k;
+    last_scored_ = Clock::now();
+    if (health_.beat().state() == msg::READY) health_.beat().state(msg::RUNNING);
+  }
+
+  bool write(bool complete) {
+    health_.beat().state(complete ? msg::FINISHED : msg::SHUTTING_DOWN);
+    health_.tick(Clock::now(), true);
+    std::vector<Alert> alerts;
+    for (const auto& [id, e] : alerts_) alerts.push_back(e.alert);
+    std::vector<Response> responses;
+    for (size_t i = 0; i < responses_.size() && have_response_[i]; ++i) responses.push_back(responses_[i]);
+    std::vector<Diagnosis> diagnoses;
+    for (size_t i = 0; i < diagnoses_.size() && have_diag_[i]; ++i) diagnoses.push_back(diagnoses_[i]);
+    const double wall =
+        first_state_ == Clock::time_point{}
+            ? 0.0
+            : std::chrono::duration<double>(last_scored_ - first_state_).count();
+    Timing timing{wall, (last_k_ + 1) * p_.dt, Json::object()};
+    Json& x = timing.extra;
+    const auto* plant = peers_.peer(dds::service::kPlant);
+    if (plant != nullptr) {
+      x["step_period_us"] = {{"p50", plant->last.period_p50_us()},
+                             {"p99", plant->last.period_p99_us()},
+                             {"max", plant->last.period_max_us()}};
+      x["deadline_misses"] = plant->last.deadline_misses();
+    } else {
+      x["step_period_us"] = nullptr;
+      x["deadline_misses"] = nullptr;
+    }
+    x["complete"] = complete;
+    Json dropped = Json::object();
+    for (const char* name : dds::service::kAll) {
+      if (name == std::string(dds::service::kRecorder)) {
+        dropped[name] = rejects_.count();
+      } else if (const auto* peer = peers_.peer(name)) {
+        dropped[name] = peer->last.rejected();
+      }
+    }
+    x["inputs_dropped"] = dropped;
+    try {
+      if (trace_) trace_->finish();
+      const Json report = make_report(p_, p_.mode, last_k_ + 1, eval_,
+                                      SupervisorRecord{diagnoses, responses, alerts}, method_, timing);
+      const std::string text = report.dump(2) + "\n";
+      if (report_path_.empty()) {
+        std::fwrite(text.data(), 1, text.size(), stdout);
+      } else {
+        write_file_atomically(report_path_, text);
+      }
+      log_->info("{} report of {} steps written{}{}", complete ? "complete" : "partial", last_k_ + 1,
+                 report_path_.empty() ? "" : " to ", report_path_);
+      return true;
+    } catch (const std::exception& e) {
+      log_->error("{}", e.what());
+      return false;
+    }
+  }
+
+  const SystemParams p_;
+  std::shared_ptr<spdlog::logger> log_;
+  std::string report_path_;
+  dds::Node node_;
+  int n_;
+  bool lockstep_;
+  Evaluator eval_;
+  StepRing<Step> ring_;
+  fdds::DataReader* state_r_;
+  fdds::DataReader* truth_r_;
+  fdds::DataReader* torque_r_;
+  fdds::DataReader* residual_r_;
+  fdds::DataReader* signature_r_;
+  fdds::DataReader* status_r_;
+  fdds::DataReader* diagnosis_r_;
+  fdds::DataReader* alert_r_;
+  dds::HealthWriter health_;
+  dds::HealthMonitor peers_;
+  RejectLog rejects_;
+  std::unique_ptr<TraceWriter> trace_;
+  msg::JointState state_msg_;
+  msg::PlantTruth truth_msg_;
+  msg::TorqueCommand torque_msg_;
+  msg::Residual residual_msg_;
+  msg::FaultSignature signature_msg_;
+  msg::SupervisorStatus status_msg_;
+  msg::FaultDiagnosis diagnosis_msg_;
+  msg::Alert alert_msg_;
+  JointSample sample_tmp_;
+  PlantTruth truth_tmp_;
+  dds::TorqueStep torque_tmp_;
+  DetectorResult det_tmp_;
+  Signature sig_tmp_;
+  msg::SupervisorStatus status_tmp_;
+  IdentifierMethod method_ = IdentifierMethod::kSeedObserver;
+  std::vector<Diagnosis> diagnoses_;
+  std::vector<bool> have_diag_;
+  uint32_t diag_count_ = 0;
+  size_t next_diag_ = 0;
+  std::map<uint64_t, dds::AlertEvent> alerts_;
+  uint32_t supervisor_alerts_ = 0;
+  std::vector<Response> responses_, scored_responses_;
+  std::vector<bool> have_response_;
+  std::array<FaultClass, kMaxJoints> classes_{};
+  int64_t last_k_ = -1;
+  Clock::time_point first_state_{}, last_scored_{};
+};
+
+}  // namespace
+}  // namespace rfdi
+
+int main(int argc, char** argv) {
+  static std::string report, trace;
+  return rfdi::service_main(
+      argc, argv, rfdi::dds::service::kRecorder,
+      [](CLI::App& app) {
+        app.add_option("--report", report, "Write the JSON report here (default: stdout)");
+        app.add_option("--trace", trace, "Write every step as CSV here");
+      },
+      [](const rfdi::SystemParams& p, auto log, CLI::App&) {
+        return std::make_unique<rfdi::RecorderService>(p, log, report, trace);
+      });
+}

@@ -1,0 +1,143 @@
+#include "services/rfdi/console.h"
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <pwd.h>
+
+#include "common/dds/names.h"
+#include "common/dds/node.h"
+#include "common/dds/translate.h"
+#include "idl/rfdiPubSubTypes.h"
+#include "services/common/service.h"
+
+namespace rfdi {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+
+std::string profile_or_default(const std::string& given) {
+  return given.empty() ? default_profile() : given;
+}
+
+void print_alert(const dds::AlertEvent& e, bool update) {
+  const Alert& a = e.alert;
+  std::string joint = a.joint < 0 ? "arm" : "joint " + std::to_string(a.joint + 1);
+  std::string ack = a.acknowledged ? "acknowledged by " + e.acknowledged_by : "unacknowledged";
+  std::printf("%s#%-4llu %-8s %-8s t=%9.3f s  %-15s %s %s  [%s]  (%s)\n  %s\n", update ? "~ " : "",
+              static_cast<unsigned long long>(a.id), std::string(severity_name(a.severity)).c_str(),
+              joint.c_str(), a.t, std::string(fault_class_name(a.cls)).c_str(),
+              std::string(action_name(a.response)).c_str(), a.applied ? "applied" : "advised",
+              ack.c_str(), e.source.c_str(), a.text.c_str());
+  std::fflush(stdout);
+}
+
+volatile sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+
+}  // namespace
+
+int show_alerts(const ConsoleFlags& f) {
+  try {
+    dds::Node node("rfdi-alerts", f.domain, profile_or_default(f.profile));
+    auto* r = node.reader<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventReader);
+    node.enable();
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    std::map<uint64_t, dds::AlertEvent> seen;
+    msg::Alert buf;
+    const auto start = Clock::now();
+    Clock::time_point matched_at{};
+    int rejected = 0;
+    while (g_stop == 0) {
+      node.wait(50ms);
+      dds::drain(r, buf, [&](const msg::Alert& m) {
+        dds::AlertEvent e;
+        if (!dds::from_msg(m, kMaxJoints, e).empty()) {
+          ++rejected;
+          return;
+        }
+        auto it = seen.find(e.alert.id);
+        const bool update = it != seen.end();
+        if (!f.follow && update) {
+          it->second = e;
+          return;
+        }
+        if (f.follow) print_alert(e, update);
+        seen[e.alert.id] = e;
+      });
+      const auto now = Clock::now();
+      if (dds::Node::matched(r) > 0 && matched_at == Clock::time_point{}) matched_at = now;
+      if (f.follow) continue;
+      // Without --follow: the history that arrives within a moment of matching, then exit.
+      if (matched_at != Clock::time_point{} && now - matched_at > 500ms) break;
+      if (now - start > std::chrono::duration<double>(f.wait_s)) break;
+    }
+    if (!f.follow) {
+      if (matched_at == Clock::time_point{}) {
+        std::fprintf(stderr, "rfdi alerts: no alert publisher on domain %d within %.1f s\n",
+                     f.domain, f.wait_s);
+        return 1;
+      }
+      for (const auto& [id, e] : seen) print_alert(e, false);
+      if (seen.empty()) std::printf("no alerts\n");
+    }
+    if (rejected > 0) std::fprintf(stderr, "rfdi alerts: %d malformed alert(s) ignored\n", rejected);
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rfdi alerts: %s\n", e.what());
+    return 1;
+  }
+}
+
+int acknowledge_alert(const ConsoleFlags& f) {
+  try {
+    dds::Node node("rfdi-ack", f.domain, profile_or_default(f.profile));
+    auto* r = node.reader<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventReader);
+    auto* w = node.writer<msg::AlertAckPubSubType>(dds::topic::kAck, dds::profile::kEventWriter);
+    node.enable();
+    std::string who = f.who;
+    if (who.empty()) {
+      const passwd* pw = getpwuid(getuid());
+      who = pw != nullptr ? pw->pw_name : "operator";
+    }
+    msg::AlertAck ack;
+    ack.id(f.id);
+    ack.who(who.substr(0, 63));
+    msg::Alert buf;
+    bool sent = false, exists = false;
+    const auto start = Clock::now();
+    while (Clock::now() - start < std::chrono::duration<double>(f.wait_s + 2.0)) {
+      node.wait(50ms);
+      bool confirmed = false;
+      dds::drain(r, buf, [&](const msg::Alert& m) {
+        if (m.id() != f.id) return;
+        exists = true;
+        if (m.acknowledged()) confirmed = true;
+      });
+      if (confirmed) {
+        std::printf("alert %llu acknowledged by %s\n", static_cast<unsigned long long>(f.id),
+                    who.c_str());
+        return 0;
+      }
+      if (!sent && dds::Node::matched(w) > 0) {
+        w->write(&ack);
+        sent = true;
+      }
+    }
+    std::fprintf(stderr, "rfdi ack: alert %llu %s\n", static_cast<unsigned long long>(f.id),
+                 !sent    ? "not acknowledged: no supervisor on this domain"
+                 : exists ? "not confirmed acknowledged by the supervisor"
+                          : "not found (no such alert on this domain)");
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rfdi ack: %s\n", e.what());
+    return 1;
+  }
+}
+
+}  // namespace rfdi

@@ -1,0 +1,276 @@
+#include "services/rfdi/run.h"
+
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <thread>
+#include <vector>
+
+#include <google/protobuf/text_format.h>
+
+#include "common/config/config.h"
+#include "common/dds/names.h"
+#include "services/rfdi/shm.h"
+
+namespace rfdi {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Child {
+  std::string name;
+  pid_t pid = -1;
+  bool running = false;
+  int status = 0;
+  double cpu_s = 0.0;  // user + system, once it has exited
+};
+
+void account(Child& c, int st, const rusage& ru) {
+  c.running = false;
+  c.status = st;
+  c.cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+            static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-6;
+}
+
+std::string describe(const Child& c) {
+  const std::string who = "rfdi-" + c.name + " (pid " + std::to_string(c.pid) + ")";
+  if (WIFSIGNALED(c.status)) {
+    return who + " was killed by signal " + std::to_string(WTERMSIG(c.status)) + " (" +
+           strsignal(WTERMSIG(c.status)) + ")";
+  }
+  return who + " exited with status " + std::to_string(WEXITSTATUS(c.status));
+}
+
+// Realtime: the plant and the controller (the 1 kHz loop) run at nice -10 and the recorder at
+// nice 10, so the estimators and the recorder, which are not paced and catch up by draining
+// several samples at once, do not make the loop miss steps. Not SCHED_FIFO: some Fast DDS 2.9
+// threads wait by yielding, and at a real-time priority they starve every other process.
+void set_niceness(const std::string& name) {
+  int nice = 0;
+  if (name == dds::service::kPlant || name == dds::service::kController) nice = -10;
+  if (name == dds::service::kRecorder) nice = 10;
+  if (nice != 0 && setpriority(PRIO_PROCESS, 0, nice) != 0) {
+    std::fprintf(stderr, "rfdi run: rfdi-%s runs at the default priority (%s)\n", name.c_str(),
+                 std::strerror(errno));
+  }
+}
+
+pid_t spawn(const std::vector<std::string>& argv, const sigset_t& blocked, const std::string& name,
+            bool realtime) {
+  const pid_t parent = getpid();
+  const pid_t pid = fork();
+  if (pid != 0) return pid;
+  // Child: die with rfdi run, take default signal handling, run the service.
+  prctl(PR_SET_PDEATHSIG, SIGKILL);
+  if (getppid() != parent) _exit(127);
+  setpgid(0, 0);  // Ctrl-C reaches rfdi run only; it stops the services in order
+  sigprocmask(SIG_UNBLOCK, &blocked, nullptr);
+  if (realtime) set_niceness(name);
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  execv(args[0], args.data());
+  std::fprintf(stderr, "rfdi run: cannot start %s: %s\n", args[0], std::strerror(errno));
+  _exit(127);
+}
+
+// Reaps every child that has exited; returns those that did.
+std::vector<Child*> reap(std::vector<Child>& children) {
+  std::vector<Child*> out;
+  for (auto& c : children) {
+    if (!c.running) continue;
+    int st = 0;
+    rusage ru{};
+    if (wait4(c.pid, &st, WNOHANG, &ru) == c.pid) {
+      account(c, st, ru);
+      out.push_back(&c);
+    }
+  }
+  return out;
+}
+
+void stop_all(std::vector<Child>& children) {
+  for (auto& c : children) {
+    if (c.running) kill(c.pid, SIGTERM);
+  }
+  const auto give_up = Clock::now() + std::chrono::seconds(3);
+  while (Clock::now() < give_up) {
+    reap(children);
+    bool any = false;
+    for (auto& c : children) any |= c.running;
+    if (!any) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  for (auto& c : children) {
+    if (!c.running) continue;
+    std::cerr << "rfdi run: rfdi-" << c.name << " (pid " << c.pid
+              << ") did not stop within 3 s: killing it\n";
+    kill(c.pid, SIGKILL);
+    int st = 0;
+    rusage ru{};
+    wait4(c.pid, &st, 0, &ru);
+    account(c, st, ru);
+  }
+}
+
+std::string self_dir() {
+  char buf[4096];
+  const ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n <= 0) return ".";
+  std::string p(buf, static_cast<size_t>(n));
+  return p.substr(0, p.rfind('/'));
+}
+
+bool file_exists(const std::string& p) {
+  struct stat st {};
+  return stat(p.c_str(), &st) == 0;
+}
+
+}  // namespace
+
+int run_system(const RunFlags& f) {
+  // The configuration, validated before anything starts.
+  ConfigFlags cf = f.config;
+  if (cf.profile.empty()) cf.profile = default_profile();
+  if (cf.mode.empty()) cf.mode = "lockstep";
+  SystemParams p;
+  config::Config merged;
+  try {
+    p = load_config(cf, &merged);
+  } catch (const ConfigError& e) {
+    std::string what = e.what();
+    if (!what.empty() && what.back() == '\n') what.pop_back();
+    std::cerr << "rfdi run: " << what << "\n";
+    return 2;
+  }
+  const std::string bin = f.bin_dir.empty() ? self_dir() : f.bin_dir;
+  for (const char* name : dds::service::kAll) {
+    if (!file_exists(bin + "/rfdi-" + name)) {
+      std::cerr << "rfdi run: " << bin << "/rfdi-" << name << " not found (build every target)\n";
+      return 2;
+    }
+  }
+  std::string dir = f.run_dir;
+  if (dir.empty()) {
+    char tmpl[] = "/tmp/rfdi-run-XXXXXX";
+    if (mkdtemp(tmpl) == nullptr) {
+      std::cerr << "rfdi run: cannot create a run directory: " << std::strerror(errno) << "\n";
+      return 1;
+    }
+    dir = tmpl;
+  } else if (mkdir(dir.c_str(), 0755) != 0 && errno != EEXIST) {
+    std::cerr << "rfdi run: cannot create " << dir << ": " << std::strerror(errno) << "\n";
+    return 1;
+  }
+  const std::string config_path = dir + "/config.pbtxt";
+  {
+    std::string text;
+    google::protobuf::TextFormat::PrintToString(merged, &text);
+    std::ofstream out(config_path);
+    out << "# The layered configuration of this run, written by rfdi run.\n" << text;
+    if (!out) {
+      std::cerr << "rfdi run: cannot write " << config_path << "\n";
+      return 1;
+    }
+  }
+
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGCHLD);
+  sigprocmask(SIG_BLOCK, &set, nullptr);
+
+  const std::set<std::string> shm_before = fastdds_shm_files();
+  std::vector<Child> children;
+  std::ofstream service_list(dir + "/services.txt");
+  for (const char* name : dds::service::kAll) {
+    std::vector<std::string> argv = {bin + "/rfdi-" + name, "--config", config_path,
+                                     "--log-json", dir + "/" + name + ".log"};
+    if (name == std::string(dds::service::kRecorder)) {
+      if (!f.report.empty()) argv.insert(argv.end(), {"--report", f.report});
+      if (!f.trace.empty()) argv.insert(argv.end(), {"--trace", f.trace});
+    }
+    Child c;
+    c.name = name;
+    c.pid = spawn(argv, set, name, p.mode == "realtime");
+    c.running = c.pid > 0;
+    children.push_back(c);
+    service_list << name << " " << c.pid << "\n";
+  }
+  service_list.close();
+  std::cerr << "rfdi run: " << p.scenario << ", " << p.mode << ", domain " << p.dds_domain
+            << ", " << p.steps << " steps; logs in " << dir << "\n";
+
+  int status = 0;
+  std::string failure;
+  const auto t0 = Clock::now();
+  bool done = false;
+  while (!done) {
+    timespec ts{0, 100000000};
+    siginfo_t info{};
+    const int sig = sigtimedwait(&set, &info, &ts);
+    if (sig == SIGINT || sig == SIGTERM) {
+      failure = std::string("interrupted (") + (sig == SIGINT ? "SIGINT" : "SIGTERM") + ")";
+      status = 1;
+      break;
+    }
+    for (Child* c : reap(children)) {
+      if (c->name == dds::service::kRecorder && WIFEXITED(c->status) && WEXITSTATUS(c->status) == 0) {
+        done = true;
+        continue;
+      }
+      failure = describe(*c);
+      status = 1;
+      done = true;
+      // Realtime: give the survivors a moment to react (alert, brakes) and the recorder to see it.
+      if (p.mode == "realtime") {
+        const auto until = Clock::now() + std::chrono::duration<double>(f.linger_s);
+        while (Clock::now() < until) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(20));
+          for (Child* other : reap(children)) {
+            std::cerr << "rfdi run: " << describe(*other) << "\n";
+          }
+        }
+      }
+      break;
+    }
+  }
+  if (!failure.empty()) std::cerr << "rfdi run: " << failure << "; stopping the other services\n";
+  stop_all(children);
+  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+
+  std::set<std::string> created;
+  for (const auto& n : fastdds_shm_files()) {
+    if (shm_before.count(n) == 0) created.insert(n);
+  }
+  std::set<pid_t> pids;
+  for (const auto& c : children) pids.insert(c.pid);
+  const auto left = remove_run_shm(created, p.dds_domain, pids);
+  if (!left.empty()) {
+    std::cerr << "rfdi run: " << left.size() << " shared-memory file(s) still in use by another process\n";
+  }
+  std::cerr << "rfdi run: CPU time (s):";
+  for (const auto& c : children) std::fprintf(stderr, " %s %.2f", c.name.c_str(), c.cpu_s);
+  std::cerr << "\n";
+  if (status == 0) {
+    std::cerr << "rfdi run: done in " << wall << " s";
+    if (!f.report.empty()) std::cerr << "; report " << f.report;
+    std::cerr << "\n";
+  } else {
+    std::cerr << "rfdi run: failed: " << failure << "\n";
+  }
+  return status;
+}
+
+}  // namespace rfdi
