@@ -96,9 +96,10 @@ rfdi_service_exe(supervisor SOURCES services/supervisor/main.cc LIBS rfdi_sim)
 rfdi_service_exe(recorder SOURCES services/recorder/main.cc LIBS rfdi_sim rfdi_report)
 
 # --- executables --------------------------------------------------------------------------------
+add_library(rfdi_shm services/rfdi/shm.cc)
 add_executable(rfdi services/rfdi/main.cc services/rfdi/summary.cc services/rfdi/run.cc
-               services/rfdi/shm.cc services/rfdi/console.cc)
-target_link_libraries(rfdi PRIVATE rfdi_service rfdi_sim rfdi_report)
+               services/rfdi/console.cc)
+target_link_libraries(rfdi PRIVATE rfdi_service rfdi_shm rfdi_sim rfdi_report)
 # rfdi run starts the services: build them with it.
 add_dependencies(rfdi rfdi-plant rfdi-controller rfdi-detector rfdi-identifier rfdi-supervisor
                  rfdi-recorder)

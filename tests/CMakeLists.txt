@@ -17,3 +17,13 @@ rfdi_test(no_alloc_test SOURCES unit/no_alloc_test.cc LIBS rfdi_config rfdi_sim)
 rfdi_test(scenario_test SOURCES scenario/scenario_test.cc LIBS rfdi_config rfdi_sim rfdi_report)
 rfdi_test(cli_test SOURCES cli/cli_test.cc LIBS)
 add_dependencies(cli_test rfdi)
+
+# The distributed system: real processes over real Fast DDS, one test at a time.
+add_executable(rfdi_rogue system/rogue.cc)
+target_link_libraries(rfdi_rogue PRIVATE rfdi_dds)
+add_executable(system_test system/system_test.cc)
+target_link_libraries(system_test PRIVATE rfdi_shm nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(system_test rfdi rfdi_rogue)
+gtest_discover_tests(system_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "system_test."
+                     PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
+                     TIMEOUT 600 DISCOVERY_TIMEOUT 60)

@@ -25,7 +25,7 @@
         </builtin>
       </rtps>
     </participant>
-    <!-- Streams (state, torque, residual, signature, status, truth): reliable, 1 s of history at 1 kHz. -->
+    <!-- Streams (state, torque, residual, signature, status, truth): reliable, 1 s of history at 1 kHz (longer histories make every write of a reliable writer with a lagging reader slower). -->
     <data_writer profile_name="stream_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1000</depth></historyQos>

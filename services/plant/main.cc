@@ -73,12 +73,13 @@ class PlantService : public Service {
     health_.beat().state(completed ? msg::FINISHED : msg::SHUTTING_DOWN);
     health_.tick(Clock::now(), true);
     log_->info("{} {} steps; step period p50 {:.1f} us, p99 {:.1f} us, max {:.1f} us; {} missed "
-               "commands; {} dropped inputs",
+               "commands; {} overruns (schedule moved); {} dropped inputs",
                completed ? "finished" : "stopped after", plant_.step_index(),
                periods_.quantile(0.5), periods_.quantile(0.99), periods_.max(), misses_,
-               rejects_.count());
+               overruns_, rejects_.count());
     while (!node_.stopped()) {
       node_.wait(health_.until_due(Clock::now()));
+      take_command(plant_.step_index(), true);  // late answers; unread ones would keep waking us
       beat(Clock::now());
     }
     return 0;
@@ -151,6 +152,7 @@ class PlantService : public Service {
     b.steps(static_cast<uint64_t>(plant_.step_index()));
     b.rejected(rejects_.count());
     b.deadline_misses(misses_);
+    b.detail(fmt::format("{} overruns", overruns_));
     fill_period_stats(b, periods_);
   }
 
@@ -204,7 +206,7 @@ class PlantService : public Service {
   bool run_realtime() {
     const auto dt = std::chrono::nanoseconds(static_cast<int64_t>(p_.dt * 1e9));
     const auto margin = std::min<std::chrono::nanoseconds>(dt / 5, 200us);
-    const auto t0 = Clock::now() + 2ms;
+    auto t0 = Clock::now() + 2ms;
     log_->info("realtime: step 0 at mono_ns {}",
                std::chrono::duration_cast<std::chrono::nanoseconds>(t0.time_since_epoch()).count());
     int consecutive = 0;
@@ -212,6 +214,13 @@ class PlantService : public Service {
     while (plant_.step_index() < p_.steps) {
       if (node_.stopped()) return false;
       const int64_t k = plant_.step_index();
+      // More than a period behind (the machine stalled us): start this step now and move the
+      // schedule with it, rather than run late steps back to back without waiting for answers.
+      const auto late = Clock::now() - (t0 + k * dt);
+      if (late > dt) {
+        t0 += late;
+        ++overruns_;
+      }
       std::this_thread::sleep_until(t0 + k * dt);
       publish();
       const auto deadline = t0 + (k + 1) * dt - margin;
@@ -268,7 +277,7 @@ class PlantService : public Service {
   PeriodHistogram periods_;
   bool published_once_ = false;
   Clock::time_point last_publish_{};
-  uint64_t misses_ = 0, late_ = 0;
+  uint64_t misses_ = 0, late_ = 0, overruns_ = 0;
 };
 
 }  // namespace

@@ -64,7 +64,10 @@ class RecorderService : public Service {
         alert_r_(node_.reader<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventReader)),
         health_(node_, dds::service::kRecorder, p.heartbeat_period_s),
         peers_(node_),
-        rejects_(*log_, "the recorded topics") {
+        rejects_{RejectLog(*log_, dds::topic::kState), RejectLog(*log_, dds::topic::kTruth),
+                 RejectLog(*log_, dds::topic::kTorque), RejectLog(*log_, dds::topic::kResidual),
+                 RejectLog(*log_, dds::topic::kSignature), RejectLog(*log_, dds::topic::kStatus),
+                 RejectLog(*log_, dds::topic::kDiagnosis), RejectLog(*log_, dds::topic::kAlert)} {
     if (!trace.empty()) trace_ = std::make_unique<TraceWriter>(trace, n_);
     for (int i = 0; i < n_; ++i) classes_[i] = FaultClass::kNone;
   }
@@ -86,8 +89,21 @@ class RecorderService : public Service {
       auto& b = health_.beat();
       b.last_step(last_k_);
       b.steps(static_cast<uint64_t>(last_k_ + 1));
-      b.rejected(rejects_.count());
+      b.rejected(rejected());
       health_.tick(now);
+      // Realtime: the plant is done, nothing new has come for a second, and a step never became
+      // complete (a sample lost while the recorder lagged): record what there is rather than
+      // wait for it forever.
+      const auto* plant_peer = peers_.peer(dds::service::kPlant);
+      if (!lockstep_ && last_k_ < p_.steps - 1 && plant_peer != nullptr &&
+          plant_peer->last.state() == msg::FINISHED) {
+        if (stalled_since_ == Clock::time_point{} || newest_k_ != stalled_at_) {
+          stalled_since_ = now;
+          stalled_at_ = newest_k_;
+        } else if (now - stalled_since_ > 1s) {
+          flush();
+        }
+      }
       if (last_k_ == p_.steps - 1) {
         if (finished_at == Clock::time_point{}) finished_at = now;
         const auto* plant = peers_.peer(dds::service::kPlant);
@@ -103,10 +119,13 @@ class RecorderService : public Service {
     }
     drain();
     process();
+    flush();
     return write(false) ? 0 : 1;
   }
 
  private:
+  enum Topic { kState, kTruth, kTorque, kResidual, kSignature, kStatus, kDiagnosis, kAlert };
+
   bool ready() const {
     return dds::Node::matched(state_r_) >= 1 && dds::Node::matched(truth_r_) >= 1 &&
            dds::Node::matched(torque_r_) >= 1 && dds::Node::matched(residual_r_) >= 1 &&
@@ -126,38 +145,40 @@ class RecorderService : public Service {
   }
 
   template <typename M, typename T, typename F, typename G>
-  void take(fdds::DataReader* r, M& buf, T& tmp, F parse, G store) {
+  void take(fdds::DataReader* r, Topic topic, M& buf, T& tmp, F parse, G store) {
+    RejectLog& rejects = rejects_[topic];
     dds::drain(r, buf, [&](const M& m) {
       const std::string why = parse(m, tmp);
-      if (!why.empty()) return rejects_.reject(m.k(), why);
+      if (!why.empty()) return rejects.reject(m.k(), why);
       Step* s = slot(m.k());
-      if (s == nullptr) return rejects_.reject(m.k(), "a step from the past");
+      if (s == nullptr) return rejects.reject(m.k(), "a step from the past");
+      newest_k_ = std::max<int64_t>(newest_k_, m.k());
       store(*s, tmp);
     });
   }
 
   void drain() {
-    take(state_r_, state_msg_, sample_tmp_,
+    take(state_r_, kState, state_msg_, sample_tmp_,
          [&](const msg::JointState& m, JointSample& x) { return dds::from_msg(m, n_, x); },
          [&](Step& s, const JointSample& x) {
-           if (s.state) return rejects_.reject(x.k, "a duplicate state");
+           if (s.state) return rejects_[kState].reject(x.k, "a duplicate state");
            if (first_state_ == Clock::time_point{}) first_state_ = Clock::now();
            s.sample = x;
            s.state = true;
          });
-    take(truth_r_, truth_msg_, truth_tmp_,
+    take(truth_r_, kTruth, truth_msg_, truth_tmp_,
          [&](const msg::PlantTruth& m, PlantTruth& x) { return dds::from_msg(m, n_, x); },
          [&](Step& s, const PlantTruth& x) { s.truth_v = x, s.truth = true; });
-    take(torque_r_, torque_msg_, torque_tmp_,
+    take(torque_r_, kTorque, torque_msg_, torque_tmp_,
          [&](const msg::TorqueCommand& m, dds::TorqueStep& x) { return dds::from_msg(m, n_, x); },
          [&](Step& s, const dds::TorqueStep& x) { s.torque_v = x, s.torque = true; });
-    take(residual_r_, residual_msg_, det_tmp_,
+    take(residual_r_, kResidual, residual_msg_, det_tmp_,
          [&](const msg::Residual& m, DetectorResult& x) { return dds::from_msg(m, n_, x); },
          [&](Step& s, const DetectorResult& x) { s.det = x, s.residual = true; });
-    take(signature_r_, signature_msg_, sig_tmp_,
+    take(signature_r_, kSignature, signature_msg_, sig_tmp_,
          [&](const msg::FaultSignature& m, Signature& x) { return dds::from_msg(m, n_, x, method_); },
          [&](Step& s, const Signature& x) { s.sig = x, s.signature = true; });
-    if (status_r_ != nullptr) take(status_r_, status_msg_, status_tmp_,
+    if (status_r_ != nullptr) take(status_r_, kStatus, status_msg_, status_tmp_,
          [&](const msg::SupervisorStatus& m, msg::SupervisorStatus& x) {
            x = m;
            return std::string();
@@ -166,7 +187,7 @@ class RecorderService : public Service {
     dds::drain(diagnosis_r_, diagnosis_msg_, [&](const msg::FaultDiagnosis& m) {
       Diagnosis d;
       const std::string why = dds::from_msg(m, n_, d);
-      if (!why.empty()) return rejects_.reject(m.k(), why);
+      if (!why.empty()) return rejects_[kDiagnosis].reject(m.k(), why);
       if (m.index() >= diagnoses_.size()) {
         diagnoses_.resize(m.index() + 1);
         have_diag_.resize(m.index() + 1, false);
@@ -178,7 +199,7 @@ class RecorderService : public Service {
     dds::drain(alert_r_, alert_msg_, [&](const msg::Alert& m) {
       dds::AlertEvent e;
       const std::string why = dds::from_msg(m, n_, e);
-      if (!why.empty()) return rejects_.reject(m.k(), why);
+      if (!why.empty()) return rejects_[kAlert].reject(m.k(), why);
       const bool is_new = alerts_.count(e.alert.id) == 0;
       if (is_new && e.alert.id <= dds::kControllerAlertBase) ++supervisor_alerts_;
       if (!is_new && e.alert.acknowledged && !alerts_[e.alert.id].alert.acknowledged) {
@@ -211,6 +232,36 @@ class RecorderService : public Service {
     }
   }
 
+  // Stopped early (a service died): scores the steps that have at least the plant's state and
+  // truth, with the last torque, residual and signature seen standing in for missing ones, so
+  // the report and the trace keep what the arm did to the end.
+  // A step with no state or truth at all (lost: the recorder fell more than the streams' history
+  // behind) is skipped and counted.
+  void flush() {
+    int64_t filled = 0, lost = 0;
+    while (last_k_ < newest_k_) {
+      const int64_t k = last_k_ + 1;
+      const Step* s = ring_.get(k);
+      if (s == nullptr || !s->state || !s->truth) {
+        ring_.erase(k);
+        last_k_ = k;
+        ++lost;
+        continue;
+      }
+      Step x = *s;
+      if (!x.torque) x.torque_v = last_.torque_v;
+      if (!x.residual) x.det = last_.det;
+      if (!x.signature) x.sig = last_.sig;
+      x.det.new_detection.fill(false);
+      filled += !(s->torque && s->residual && s->signature);
+      score(x);
+    }
+    if (filled > 0) log_->warn("{} steps recorded without every stream", filled);
+    if (lost > 0) log_->warn("{} steps lost (never received)", lost);
+    filled_ += filled;
+    lost_ += lost;
+  }
+
   void score(const Step& s) {
     const int64_t k = s.sample.k;
     // The responses decided by step k, in order: what the supervisor's history held at k.
@@ -230,6 +281,9 @@ class RecorderService : public Service {
     if (trace_) {
       trace_->write({s.sample, s.truth_v, s.torque_v.cmd, s.det, s.sig, classes_.data()});
     }
+    last_.torque_v = s.torque_v;
+    last_.det = s.det;
+    last_.sig = s.sig;
     ring_.erase(k);
     last_k_ = k;
     last_scored_ = Clock::now();
@@ -261,11 +315,13 @@ class RecorderService : public Service {
       x["step_period_us"] = nullptr;
       x["deadline_misses"] = nullptr;
     }
-    x["complete"] = complete;
+    x["complete"] = complete && lost_ == 0;
+    x["steps_filled_in"] = filled_;
+    x["steps_lost"] = lost_;
     Json dropped = Json::object();
     for (const char* name : dds::service::kAll) {
       if (name == std::string(dds::service::kRecorder)) {
-        dropped[name] = rejects_.count();
+        dropped[name] = rejected();
       } else if (const auto* peer = peers_.peer(name)) {
         dropped[name] = peer->last.rejected();
       }
@@ -308,7 +364,12 @@ class RecorderService : public Service {
   fdds::DataReader* alert_r_;
   dds::HealthWriter health_;
   dds::HealthMonitor peers_;
-  RejectLog rejects_;
+  std::array<RejectLog, 8> rejects_;
+  [[nodiscard]] uint64_t rejected() const {
+    uint64_t n = 0;
+    for (const auto& r : rejects_) n += r.count();
+    return n;
+  }
   std::unique_ptr<TraceWriter> trace_;
   msg::JointState state_msg_;
   msg::PlantTruth truth_msg_;
@@ -334,8 +395,11 @@ class RecorderService : public Service {
   std::vector<Response> responses_, scored_responses_;
   std::vector<bool> have_response_;
   std::array<FaultClass, kMaxJoints> classes_{};
-  int64_t last_k_ = -1;
-  Clock::time_point first_state_{}, last_scored_{};
+  int64_t last_k_ = -1, newest_k_ = -1;
+  int64_t filled_ = 0, lost_ = 0;
+  Step last_;  // the last scored step's torque, residual and signature
+  Clock::time_point first_state_{}, last_scored_{}, stalled_since_{};
+  int64_t stalled_at_ = -1;
 };
 
 }  // namespace

@@ -1,0 +1,454 @@
+// The distributed system, started for real: `rfdi run` and its six services over Fast DDS, each
+// test on its own domain. Every test checks afterwards that no service outlived the run and that
+// no Fast DDS shared-memory file was left behind (the tests run one at a time: RUN_SERIAL).
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "services/rfdi/shm.h"
+
+namespace {
+
+using Json = nlohmann::json;
+using namespace std::chrono_literals;
+
+std::string rfdi_bin() {
+  const char* b = std::getenv("RFDI_BIN");
+  return b != nullptr ? b : "build/rfdi";
+}
+std::string bin_dir() {
+  const std::string b = rfdi_bin();
+  return b.substr(0, b.rfind('/'));
+}
+
+int64_t mono_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+std::vector<Json> log_lines(const std::string& path) {
+  std::vector<Json> out;
+  std::ifstream f(path);
+  std::string line;
+  while (std::getline(f, line)) {
+    if (!line.empty()) out.push_back(Json::parse(line));
+  }
+  return out;
+}
+
+// The first log line whose message contains `text` and whose mono_ns is after `after`.
+const Json* find_line(const std::vector<Json>& lines, const std::string& text, int64_t after = 0) {
+  for (const auto& l : lines) {
+    if (l["mono_ns"].get<int64_t>() > after && l["msg"].get<std::string>().find(text) != std::string::npos) {
+      return &l;
+    }
+  }
+  return nullptr;
+}
+
+bool alive(pid_t pid) {
+  if (kill(pid, 0) != 0) return false;
+  const std::string stat = slurp("/proc/" + std::to_string(pid) + "/stat");
+  const auto p = stat.rfind(')');
+  return p == std::string::npos || stat.size() < p + 3 || stat[p + 2] != 'Z';
+}
+
+// Starts argv with stdout and stderr to `out`.
+pid_t start(const std::vector<std::string>& argv, const std::string& out) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    FILE* f = std::fopen(out.c_str(), "w");
+    if (f != nullptr) {
+      dup2(fileno(f), 1);
+      dup2(fileno(f), 2);
+    }
+    std::vector<char*> a;
+    for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
+    a.push_back(nullptr);
+    execv(a[0], a.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+// Waits for pid; after `timeout` kills it (its services die with it) and returns -1.
+int wait_for(pid_t pid, std::chrono::seconds timeout) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  int st = 0;
+  while (std::chrono::steady_clock::now() < until) {
+    if (waitpid(pid, &st, WNOHANG) == pid) return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    std::this_thread::sleep_for(20ms);
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, &st, 0);
+  return -1;
+}
+
+Json without_run_fields(Json r) {
+  r.erase("timing");
+  r.erase("mode");
+  return r;
+}
+
+std::string first_difference(const Json& a, const Json& b) {
+  for (auto it = a.begin(); it != a.end(); ++it) {
+    if (!b.contains(it.key())) return it.key() + " missing from the second";
+    if (b[it.key()] != it.value()) {
+      return it.key() + ":\n  " + it.value().dump() + "\n  " + b[it.key()].dump();
+    }
+  }
+  return b.size() == a.size() ? "" : "the second has more keys";
+}
+
+class System : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    shm_before_ = rfdi::fastdds_shm_files();
+    char tmpl[] = "/tmp/rfdi-test-XXXXXX";
+    ASSERT_NE(mkdtemp(tmpl), nullptr);
+    dir_ = tmpl;
+    const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    domain_ = 100 + static_cast<int>(std::hash<std::string>{}(name) % 120);
+  }
+
+  void TearDown() override {
+    // A test that failed half-way may leave its rfdi run going: kill it (its services die with
+    // it, PR_SET_PDEATHSIG) before looking for survivors.
+    for (pid_t p : runs_) {
+      if (waitpid(p, nullptr, WNOHANG) == 0) {
+        kill(p, SIGKILL);
+        waitpid(p, nullptr, 0);
+        std::this_thread::sleep_for(500ms);
+      }
+    }
+    for (pid_t p : helpers_) {
+      if (waitpid(p, nullptr, WNOHANG) == 0) {
+        kill(p, SIGKILL);
+        waitpid(p, nullptr, 0);
+      }
+    }
+    std::set<pid_t> pids(helpers_.begin(), helpers_.end());
+    // Services killed with their rfdi run take a moment to go.
+    const auto until = std::chrono::steady_clock::now() + 3s;
+    for (const auto& [name, pid] : services()) {
+      while (alive(pid) && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(20ms);
+    }
+    for (const auto& [name, pid] : services()) {
+      EXPECT_FALSE(alive(pid)) << "rfdi-" << name << " (pid " << pid << ") outlived the run";
+      if (alive(pid)) kill(pid, SIGKILL);
+      pids.insert(pid);
+    }
+    std::set<std::string> created;
+    for (const auto& n : rfdi::fastdds_shm_files()) {
+      if (shm_before_.count(n) == 0) created.insert(n);
+    }
+    // The helpers are the test's own, and Fast DDS leaves port files behind even on a clean
+    // exit: clean theirs; then nothing may be left (rfdi run cleans after its services itself).
+    if (!helpers_.empty()) rfdi::remove_run_shm(created, domain_, pids);
+    std::string left;
+    for (const auto& n : rfdi::fastdds_shm_files()) {
+      if (shm_before_.count(n) == 0) left += " " + n;
+    }
+    EXPECT_TRUE(left.empty()) << "shared-memory files left behind:" << left;
+    rfdi::remove_run_shm(created, domain_, pids);  // do not hand them to the next test
+  }
+
+  std::map<std::string, pid_t> services() const {
+    std::map<std::string, pid_t> out;
+    std::ifstream f(dir_ + "/services.txt");
+    std::string name;
+    pid_t pid = 0;
+    while (f >> name >> pid) out[name] = pid;
+    return out;
+  }
+
+  pid_t start_run(const std::vector<std::string>& extra, const std::string& report) {
+    runs_.push_back(start(run_args(extra, report), dir_ + "/run.out"));
+    return runs_.back();
+  }
+
+  // A process of the test's own (console, rogue): cleaned up after it.
+  pid_t helper(const std::vector<std::string>& argv, const std::string& out) {
+    helpers_.push_back(start(argv, out));
+    return helpers_.back();
+  }
+
+  std::vector<std::string> run_args(const std::vector<std::string>& extra,
+                                    const std::string& report) const {
+    std::vector<std::string> a = {rfdi_bin(), "run", "--domain", std::to_string(domain_),
+                                  "--run-dir", dir_, "--report", report};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  }
+
+  int sim(const std::vector<std::string>& extra, const std::string& report) const {
+    std::vector<std::string> a = {rfdi_bin(), "sim", "--report", report};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return wait_for(start(a, dir_ + "/sim.out"), 120s);
+  }
+
+  // Waits until `log` has a line containing `text`; false after `timeout`.
+  bool wait_for_log(const std::string& log, const std::string& text, std::chrono::seconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < until) {
+      if (slurp(log).find(text) != std::string::npos) return true;
+      std::this_thread::sleep_for(50ms);
+    }
+    return false;
+  }
+
+  std::set<std::string> shm_before_;
+  std::string dir_;
+  int domain_ = 0;
+  std::vector<pid_t> helpers_, runs_;
+};
+
+// --- lockstep equals sim ----------------------------------------------------------------------
+
+class LockstepMatchesSim : public System, public ::testing::WithParamInterface<const char*> {};
+
+TEST_P(LockstepMatchesSim, SameReportAsTheInProcessSimulation) {
+  const std::string scenario = std::string("deploy/scenarios/") + GetParam() + ".pbtxt";
+  const int status = wait_for(start_run({"--config", scenario}, dir_ + "/run.json"), 400s);
+  ASSERT_EQ(status, 0) << slurp(dir_ + "/run.out");
+  ASSERT_EQ(sim({"--config", scenario}, dir_ + "/sim.json"), 0);
+  const Json run = Json::parse(slurp(dir_ + "/run.json"));
+  const Json in_process = Json::parse(slurp(dir_ + "/sim.json"));
+  EXPECT_EQ(run["mode"], "lockstep");
+  EXPECT_TRUE(run["timing"]["complete"].get<bool>());
+  EXPECT_TRUE(run["timing"]["step_period_us"]["p50"].is_number());
+  EXPECT_FALSE(run["detections"].empty() && run["faults"].size() > 0u);
+  const Json a = without_run_fields(run), b = without_run_fields(in_process);
+  EXPECT_EQ(a, b) << first_difference(a, b);
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenarios, LockstepMatchesSim,
+                         ::testing::Values("paper_free_swinging", "paper_ramp", "paper_saturated",
+                                           "accommodation"));
+
+// --- realtime ---------------------------------------------------------------------------------
+
+TEST_F(System, RealtimeFreeSwingingMeetsTheTargets) {
+  const int status = wait_for(
+      start_run({"--config", "deploy/scenarios/paper_free_swinging.pbtxt", "--mode", "realtime"},
+                     dir_ + "/run.json"),
+      300s);
+  ASSERT_EQ(status, 0) << slurp(dir_ + "/run.out");
+  const Json r = Json::parse(slurp(dir_ + "/run.json"));
+  EXPECT_EQ(r["mode"], "realtime");
+  ASSERT_TRUE(r["timing"]["deadline_misses"].is_number()) << r["timing"].dump();
+  ASSERT_TRUE(r["timing"]["step_period_us"]["p99"].is_number());
+  ASSERT_EQ(r["detections"].size(), 2u) << r["detections"].dump();
+  EXPECT_TRUE(r["false_alarms"].empty()) << r["false_alarms"].dump();
+  std::map<int, double> detected_at;
+  for (const auto& d : r["detections"]) detected_at[d["joint"]] = d["t_s"];
+  ASSERT_EQ(r["identification"].size(), 2u);
+  for (const auto& w : r["identification"]) {
+    ASSERT_TRUE(w["relative_rms_error"].is_number()) << w.dump();
+    EXPECT_LE(w["relative_rms_error"].get<double>(), 0.05) << w.dump();
+  }
+  std::map<int, Json> first, last;
+  for (const auto& d : r["diagnoses"]) {
+    if (!first.count(d["joint"])) first[d["joint"]] = d;
+    last[d["joint"]] = d;
+  }
+  for (int j = 1; j <= 2; ++j) {
+    ASSERT_TRUE(first.count(j)) << "joint " << j << " never diagnosed";
+    EXPECT_LE(first[j]["t_s"].get<double>() - detected_at[j], 1.0) << first[j].dump();
+    EXPECT_EQ(last[j]["class"], "free_swinging") << last[j].dump();
+  }
+  std::printf("realtime: %s\n", r["timing"].dump().c_str());
+}
+
+// --- a service killed -------------------------------------------------------------------------
+
+class KilledService : public System, public ::testing::WithParamInterface<const char*> {};
+
+TEST_P(KilledService, CriticalAlertAndTheArmStopsWithin100ms) {
+  const std::string victim = GetParam();
+  const pid_t run = start_run({"--mode", "realtime", "--duration", "14", "--trace",
+                                    dir_ + "/trace.csv"},
+                                   dir_ + "/run.json");
+  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 14000 steps", 60s)) << slurp(dir_ + "/run.out");
+  std::this_thread::sleep_for(3s);
+  const auto pids = services();
+  ASSERT_TRUE(pids.count(victim));
+  const int64_t t_kill = mono_ns();
+  ASSERT_EQ(kill(pids.at(victim), SIGKILL), 0);
+  const int status = wait_for(run, 60s);
+  const std::string out = slurp(dir_ + "/run.out");
+  EXPECT_EQ(status, 1) << out;
+  EXPECT_NE(out.find("rfdi-" + victim + " (pid " + std::to_string(pids.at(victim)) +
+                     ") was killed by signal 9"),
+            std::string::npos)
+      << out;
+
+  // The critical alert naming it: raised by the supervisor, or by the controller for the supervisor.
+  ASSERT_TRUE(std::ifstream(dir_ + "/run.json").good()) << out;
+  const Json r = Json::parse(slurp(dir_ + "/run.json"));
+  EXPECT_FALSE(r["timing"]["complete"].get<bool>());
+  const Json* alert = nullptr;
+  for (const auto& a : r["alerts"]) {
+    if (a["text"].get<std::string>().rfind(victim + " stopped answering", 0) == 0) alert = &a;
+  }
+  ASSERT_NE(alert, nullptr) << r["alerts"].dump(1);
+  EXPECT_EQ((*alert)["severity"], "critical");
+  const std::string raiser = victim == "supervisor" ? "controller" : "supervisor";
+  const auto raiser_log = log_lines(dir_ + "/" + raiser + ".log");
+  const Json* raised = find_line(raiser_log, victim + " stopped answering", t_kill);
+  ASSERT_NE(raised, nullptr) << "no alert in the " << raiser << "'s log";
+  std::printf("%s killed: alert by the %s %.1f ms later\n", victim.c_str(), raiser.c_str(),
+              ((*raised)["mono_ns"].get<int64_t>() - t_kill) * 1e-6);
+  if (victim == "plant") return;  // the arm is the plant: nothing left to stop
+
+  // The arm at rest, every joint held, within 100 ms: the plant's log says when, its truth
+  // (recorded by the recorder) that it stays held from then on.
+  const auto plant = log_lines(dir_ + "/plant.log");
+  EXPECT_EQ(find_line(plant, "arm at rest"), find_line(plant, "arm at rest", t_kill))
+      << "the arm was stopped before the kill";
+  const Json* rest = find_line(plant, "arm at rest", t_kill);
+  ASSERT_NE(rest, nullptr) << "the plant never reported the arm at rest";
+  const double stop_ms = ((*rest)["mono_ns"].get<int64_t>() - t_kill) * 1e-6;
+  std::printf("%s killed: arm at rest %.1f ms later\n", victim.c_str(), stop_ms);
+  EXPECT_LE(stop_ms, 100.0) << (*rest)["msg"];
+  if (victim == "controller") {
+    EXPECT_NE(find_line(plant, "no torque command for 20 consecutive steps", t_kill), nullptr)
+        << "the plant did not brake by itself";
+  }
+  const std::string msg = (*rest)["msg"];
+  const int64_t rest_step = std::stoll(msg.substr(msg.rfind(' ') + 1));
+  std::ifstream trace(dir_ + "/trace.csv");
+  ASSERT_TRUE(trace.good());
+  std::string header, line;
+  std::getline(trace, header);
+  std::vector<std::string> cols;
+  std::stringstream hs(header);
+  for (std::string c; std::getline(hs, c, ',');) cols.push_back(c);
+  const auto col = [&](const std::string& name) {
+    return static_cast<size_t>(std::find(cols.begin(), cols.end(), name) - cols.begin());
+  };
+  const size_t t_col = col("t"), h1 = col("held1"), h2 = col("held2");
+  ASSERT_LT(h2, cols.size());
+  int64_t rows_after = 0, held_after = 0;
+  while (std::getline(trace, line)) {
+    std::vector<std::string> v;
+    std::stringstream ls(line);
+    for (std::string c; std::getline(ls, c, ',');) v.push_back(c);
+    const auto k = std::llround(std::stod(v[t_col]) / 0.001);
+    if (k < rest_step + 1) continue;
+    ++rows_after;
+    held_after += v[h1] == "1" && v[h2] == "1";
+  }
+  EXPECT_GT(rows_after, 0) << "the trace ends before the arm came to rest";
+  EXPECT_EQ(held_after, rows_after) << "the truth shows a joint moving after the arm was at rest";
+}
+
+INSTANTIATE_TEST_SUITE_P(EachService, KilledService,
+                         ::testing::Values("plant", "controller", "detector", "identifier",
+                                           "supervisor"));
+
+// --- malformed input on the wire --------------------------------------------------------------
+
+TEST_F(System, RoguePublisherChangesNothingAndIsCounted) {
+  const std::string profile = "deploy/dds/local.xml";
+  const std::string rogue = bin_dir() + "/tests/rfdi_rogue";
+  helper({rogue, std::to_string(domain_), profile, "1000"}, dir_ + "/rogue.out");
+  const std::vector<std::string> scenario = {"--fault", "joint=2,type=free_swinging,onset=2",
+                                             "--duration", "5"};
+  const int status = wait_for(start_run(scenario, dir_ + "/run.json"), 120s);
+  ASSERT_EQ(status, 0) << slurp(dir_ + "/run.out");
+  ASSERT_EQ(sim(scenario, dir_ + "/sim.json"), 0);
+  const Json run = Json::parse(slurp(dir_ + "/run.json"));
+  const Json a = without_run_fields(run), b = without_run_fields(Json::parse(slurp(dir_ + "/sim.json")));
+  EXPECT_EQ(a, b) << first_difference(a, b);
+  for (const char* s : {"controller", "detector", "identifier", "supervisor", "recorder"}) {
+    EXPECT_GT(run["timing"]["inputs_dropped"][s].get<int>(), 0) << s << ": " << run["timing"].dump();
+    const auto lines = log_lines(dir_ + "/" + std::string(s) + ".log");
+    int reported = 0;
+    for (const auto& l : lines) {
+      reported += l["msg"].get<std::string>().rfind("dropped a sample on rfdi/plant/state", 0) == 0;
+    }
+    EXPECT_GE(reported, 1) << s;
+    EXPECT_LE(reported, 2) << s << ": reported more than once";
+  }
+  kill(helpers_.back(), SIGTERM);
+  EXPECT_EQ(wait_for(helpers_.back(), 10s), 0);
+}
+
+// --- operators ---------------------------------------------------------------------------------
+
+TEST_F(System, AlertsShownToALateConsoleAndAcknowledged) {
+  const pid_t run = start_run({"--mode", "realtime", "--duration", "12", "--fault",
+                                    "joint=2,type=free_swinging,onset=1", "--set",
+                                    "supervisor.apply_responses=false"},
+                                   dir_ + "/run.json");
+  ASSERT_TRUE(wait_for_log(dir_ + "/supervisor.log", "alert 2 ", 60s)) << slurp(dir_ + "/run.out");
+  const std::string d = std::to_string(domain_);
+  ASSERT_EQ(wait_for(helper({rfdi_bin(), "alerts", "--domain", d}, dir_ + "/alerts1.out"), 30s), 0)
+      << slurp(dir_ + "/alerts1.out");
+  const std::string before = slurp(dir_ + "/alerts1.out");
+  EXPECT_NE(before.find("#1 "), std::string::npos) << before;
+  EXPECT_NE(before.find("#2 "), std::string::npos) << before;
+  EXPECT_NE(before.find("unacknowledged"), std::string::npos) << before;
+  ASSERT_EQ(wait_for(helper({rfdi_bin(), "ack", "1", "--who", "tester", "--domain", d},
+                           dir_ + "/ack.out"),
+                     30s),
+            0)
+      << slurp(dir_ + "/ack.out");
+  EXPECT_NE(slurp(dir_ + "/ack.out").find("alert 1 acknowledged by tester"), std::string::npos);
+  ASSERT_EQ(wait_for(helper({rfdi_bin(), "alerts", "--domain", d}, dir_ + "/alerts2.out"), 30s), 0);
+  const std::string after = slurp(dir_ + "/alerts2.out");
+  const auto first = after.find("#1 ");
+  ASSERT_NE(first, std::string::npos) << after;
+  EXPECT_NE(after.substr(first, after.find('\n', first) - first).find("acknowledged by tester"),
+            std::string::npos)
+      << after;
+  ASSERT_EQ(wait_for(run, 60s), 0) << slurp(dir_ + "/run.out");
+  EXPECT_TRUE(wait_for_log(dir_ + "/supervisor.log", "alert 1 acknowledged by tester", 1s));
+  const Json r = Json::parse(slurp(dir_ + "/run.json"));
+  ASSERT_FALSE(r["alerts"].empty());
+  EXPECT_EQ(r["alerts"][0]["id"], 1);
+  EXPECT_TRUE(r["alerts"][0]["acknowledged"].get<bool>()) << r["alerts"][0].dump();
+  for (size_t i = 1; i < r["alerts"].size(); ++i) {
+    EXPECT_FALSE(r["alerts"][i]["acknowledged"].get<bool>()) << r["alerts"][i].dump();
+  }
+}
+
+// --- bad configuration ------------------------------------------------------------------------
+
+TEST_F(System, BadConfigurationIsRejectedBeforeAnythingStarts) {
+  EXPECT_EQ(wait_for(start({bin_dir() + "/rfdi-detector", "--set", "run.mode=bogus"},
+                           dir_ + "/det.out"),
+                     30s),
+            2);
+  EXPECT_NE(slurp(dir_ + "/det.out").find("run.mode"), std::string::npos) << slurp(dir_ + "/det.out");
+  EXPECT_EQ(wait_for(start_run({"--set", "detector.beta=-1"}, dir_ + "/run.json"),
+                     30s),
+            2);
+  EXPECT_NE(slurp(dir_ + "/run.out").find("detector.beta"), std::string::npos) << slurp(dir_ + "/run.out");
+  EXPECT_TRUE(services().empty()) << "services were started";
+  EXPECT_FALSE(std::ifstream(dir_ + "/run.json").good());
+}
+
+}  // namespace
