@@ -1,3 +1,6 @@
 add_executable(rfdi_bench bench.cc)
 target_link_libraries(rfdi_bench PRIVATE rfdi_config rfdi_sim benchmark::benchmark)
 target_compile_definitions(rfdi_bench PRIVATE RFDI_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_executable(rfdi_pingpong dds_pingpong.cc)
+target_link_libraries(rfdi_pingpong PRIVATE rfdi_dds CLI11::CLI11)
+target_compile_definitions(rfdi_pingpong PRIVATE RFDI_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

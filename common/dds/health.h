@@ -43,6 +43,11 @@ class HealthMonitor {
   explicit HealthMonitor(Node& node);
   // Takes the waiting heartbeats.
   void update(Clock::time_point now);
+  // The watcher itself did not run for `gap` (its own loop stalled, e.g. the machine or the VM
+  // paused): the peers' silence over that time says nothing about them, so it is not counted.
+  void credit(Clock::duration gap) {
+    for (auto& [name, p] : peers_) p.seen += gap;
+  }
   [[nodiscard]] const Peer* peer(const std::string& name) const;
   [[nodiscard]] const std::map<std::string, Peer>& peers() const { return peers_; }
   std::map<std::string, Peer>& peers() { return peers_; }

@@ -54,7 +54,7 @@
         <heartbeatResponseDelay><sec>0</sec><nanosec>0</nanosec></heartbeatResponseDelay>
       </times>
     </data_reader>
-    <!-- The state stream offers a 40 ms deadline; the supervisor requests it (dds.service_timeout_ms). -->
+    <!-- The state stream offers a 30 ms deadline; the supervisor requests it (dds.service_timeout_ms). -->
     <data_writer profile_name="state_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1000</depth></historyQos>
@@ -62,7 +62,7 @@
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <deadline><period><sec>0</sec><nanosec>40000000</nanosec></period></deadline>
+        <deadline><period><sec>0</sec><nanosec>30000000</nanosec></period></deadline>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
       </qos>
       <times>
@@ -78,7 +78,7 @@
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <deadline><period><sec>0</sec><nanosec>40000000</nanosec></period></deadline>
+        <deadline><period><sec>0</sec><nanosec>30000000</nanosec></period></deadline>
       </qos>
       <times>
         <initialAcknackDelay><sec>0</sec><nanosec>0</nanosec></initialAcknackDelay>
@@ -90,6 +90,14 @@
     <data_writer profile_name="event_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <!-- One sample per instance (alert id, diagnosis index, command seq, service name); Fast
+             DDS's default of 10 instances would refuse the eleventh alert. -->
+        <resourceLimitsQos>
+          <max_samples>100000</max_samples>
+          <max_instances>100000</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+          <allocated_samples>64</allocated_samples>
+        </resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
@@ -105,6 +113,14 @@
     <data_reader profile_name="event_reader">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <!-- One sample per instance (alert id, diagnosis index, command seq, service name); Fast
+             DDS's default of 10 instances would refuse the eleventh alert. -->
+        <resourceLimitsQos>
+          <max_samples>100000</max_samples>
+          <max_instances>100000</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+          <allocated_samples>64</allocated_samples>
+        </resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
@@ -119,6 +135,14 @@
     <data_writer profile_name="health_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <!-- One sample per instance (alert id, diagnosis index, command seq, service name); Fast
+             DDS's default of 10 instances would refuse the eleventh alert. -->
+        <resourceLimitsQos>
+          <max_samples>100000</max_samples>
+          <max_instances>100000</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+          <allocated_samples>64</allocated_samples>
+        </resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
@@ -134,6 +158,14 @@
     <data_reader profile_name="health_reader">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <!-- One sample per instance (alert id, diagnosis index, command seq, service name); Fast
+             DDS's default of 10 instances would refuse the eleventh alert. -->
+        <resourceLimitsQos>
+          <max_samples>100000</max_samples>
+          <max_instances>100000</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+          <allocated_samples>64</allocated_samples>
+        </resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>

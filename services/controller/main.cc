@@ -66,6 +66,10 @@ class ControllerService : public Service {
         });
       }
       const auto now = Clock::now();
+      // Woken this much after the wait should have ended: a stall of the watcher, not the peers'.
+      if (wake_by_ != Clock::time_point{} && now - wake_by_ > std::chrono::milliseconds(5)) {
+        peers_.credit(now - wake_by_);
+      }
       peers_.update(now);
       watch_supervisor(now);
       process();
@@ -80,7 +84,9 @@ class ControllerService : public Service {
       b.steps(steps_);
       b.rejected(state_rejects_.count() + command_rejects_.count() + status_rejects_.count());
       health_.tick(now);
-      node_.wait(std::min<std::chrono::nanoseconds>(health_.until_due(now), timeout_ / 4));
+      const auto wait = std::min<std::chrono::nanoseconds>(health_.until_due(now), timeout_ / 4);
+      wake_by_ = Clock::now() + wait;
+      node_.wait(wait);
     }
     return 0;
   }
@@ -219,6 +225,7 @@ class ControllerService : public Service {
   int64_t status_k_ = -1;
   uint32_t status_commands_ = 0;
   bool supervisor_lost_ = false;
+  Clock::time_point wake_by_{};
   int64_t last_k_ = -1;
   uint64_t steps_ = 0;
 };

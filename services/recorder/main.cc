@@ -151,7 +151,10 @@ class RecorderService : public Service {
       const std::string why = parse(m, tmp);
       if (!why.empty()) return rejects.reject(m.k(), why);
       Step* s = slot(m.k());
-      if (s == nullptr) return rejects.reject(m.k(), "a step from the past");
+      if (s == nullptr) {
+        return rejects.reject(m.k(), m.k() <= last_k_ ? "a step from the past"
+                                                      : "a step too far ahead (more than 8000)");
+      }
       newest_k_ = std::max<int64_t>(newest_k_, m.k());
       store(*s, tmp);
     });

@@ -53,11 +53,12 @@ std::string describe(const Child& c) {
 
 // Realtime: the plant and the controller (the 1 kHz loop) run at nice -10, so the estimators and
 // the recorder, which are not paced and catch up by draining
-// several samples at once, do not make the loop miss steps. Not SCHED_FIFO: some Fast DDS 2.9
-// threads wait by yielding, and at a real-time priority they starve every other process.
+// several samples at once, do not make the loop miss steps. Not SCHED_FIFO: under it the plant
+// and the controller spun in Fast DDS 2.9's shared-memory send path and starved the others.
 void set_niceness(const std::string& name) {
   int nice = 0;
   if (name == dds::service::kPlant || name == dds::service::kController) nice = -10;
+  if (name == dds::service::kSupervisor) nice = -5;  // the watchdog of the others
   if (nice != 0 && setpriority(PRIO_PROCESS, 0, nice) != 0) {
     std::fprintf(stderr, "rfdi run: rfdi-%s runs at the default priority (%s)\n", name.c_str(),
                  std::strerror(errno));

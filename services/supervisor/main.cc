@@ -63,6 +63,11 @@ class SupervisorService : public Service {
       drain_inputs();
       process();
       const auto now = Clock::now();
+      // Woken this much after the wait should have ended: a stall of the watcher, not the peers'.
+      if (wake_by_ != Clock::time_point{} && now - wake_by_ > std::chrono::milliseconds(5)) {
+        peers_.credit(now - wake_by_);
+        last_state_at_ += now - wake_by_;
+      }
       peers_.update(now);
       watch(now);
       if (health_.beat().state() == msg::STARTING && dds::Node::matched(state_r_) >= 1 &&
@@ -77,7 +82,9 @@ class SupervisorService : public Service {
       b.rejected(state_rejects_.count() + residual_rejects_.count() + signature_rejects_.count() +
                  ack_rejects_.count());
       health_.tick(now);
-      node_.wait(std::min<std::chrono::nanoseconds>(health_.until_due(now), timeout_ / 4));
+      const auto wait = std::min<std::chrono::nanoseconds>(health_.until_due(now), timeout_ / 4);
+      wake_by_ = Clock::now() + std::max<std::chrono::nanoseconds>(wait, std::chrono::milliseconds(1));
+      node_.wait(wait);
     }
     return 0;
   }
@@ -96,8 +103,10 @@ class SupervisorService : public Service {
   }
 
   void drain_inputs() {
-    take(state_r_, state_msg_, state_tmp_, states_, state_rejects_,
-         [&](const msg::JointState& m, JointSample& s) { return dds::from_msg(m, n_, s); });
+    take(state_r_, state_msg_, state_tmp_, states_, state_rejects_, [&](const msg::JointState& m, JointSample& s) {
+      last_state_at_ = Clock::now();
+      return dds::from_msg(m, n_, s);
+    });
     take(residual_r_, residual_msg_, residual_tmp_, residuals_, residual_rejects_,
          [&](const msg::Residual& m, DetectorResult& r) { return dds::from_msg(m, n_, r); });
     take(signature_r_, signature_msg_, signature_tmp_, signatures_, signature_rejects_,
@@ -137,7 +146,7 @@ class SupervisorService : public Service {
     for (size_t i = diags.size() - static_cast<size_t>(out.new_diagnoses); i < diags.size(); ++i) {
       msg::FaultDiagnosis m;
       dds::to_msg(diags[i], static_cast<uint32_t>(i), m);
-      diagnosis_w_->write(&m);
+      if (!diagnosis_w_->write(&m)) log_->error("diagnosis {} could not be published", i);
     }
     const auto& alerts = supervisor_.alerts();
     for (size_t i = alerts.size() - static_cast<size_t>(out.new_alerts); i < alerts.size(); ++i) {
@@ -161,14 +170,14 @@ class SupervisorService : public Service {
       e.reason = alerts.empty() ? std::string() : alerts.back().text;
       msg::AccommodationCommand m;
       dds::to_msg(e, n_, m);
-      accommodation_w_->write(&m);
+      if (!accommodation_w_->write(&m)) log_->error("command #{} could not be published", e.seq);
     }
   }
 
   void write_alert(const dds::AlertEvent& e) {
     msg::Alert m;
     dds::to_msg(e, m);
-    alert_w_->write(&m);
+    if (!alert_w_->write(&m)) log_->error("alert {} could not be published", e.alert.id);
   }
 
   void on_ack(const msg::AlertAck& m) {
@@ -200,10 +209,12 @@ class SupervisorService : public Service {
         why = fmt::format("no heartbeat for {:.0f} ms",
                           std::chrono::duration<double, std::milli>(now - peer->seen).count());
       }
-      if (name == std::string(dds::service::kPlant) && why.empty() && realtime_) {
-        fdds::RequestedDeadlineMissedStatus st;
-        state_r_->get_requested_deadline_missed_status(st);
-        if (st.total_count > 0) why = "state stream past its deadline";
+      // The state stream's deadline (the profile's 30 ms DDS deadline, timed here so that a
+      // stall of this process is not held against the plant).
+      if (name == std::string(dds::service::kPlant) && why.empty() && realtime_ &&
+          last_state_at_ != Clock::time_point{} && now - last_state_at_ > timeout_) {
+        why = fmt::format("no state for {:.0f} ms",
+                          std::chrono::duration<double, std::milli>(now - last_state_at_).count());
       }
       if (why.empty()) continue;
       lost_.insert(name);
@@ -244,6 +255,7 @@ class SupervisorService : public Service {
   std::vector<dds::AlertEvent> events_;
   std::set<std::string> lost_;
   uint32_t commands_ = 0;
+  Clock::time_point wake_by_{}, last_state_at_{};
   int64_t last_k_ = -1;
   uint64_t steps_ = 0;
 };
