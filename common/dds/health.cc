@@ -1,17 +1,36 @@
 #include "common/dds/health.h"
 
+#include <signal.h>
 #include <unistd.h>
+
+#include <cerrno>
 
 #include "common/dds/names.h"
 #include "idl/rfdiPubSubTypes.h"
 
 namespace rfdi::dds {
+namespace {
+
+std::string this_host() {
+  char buf[64] = {};
+  gethostname(buf, sizeof buf - 1);
+  return buf;
+}
+
+}  // namespace
+
+bool HealthMonitor::process_gone(const Peer& p) {
+  static const std::string host = this_host();
+  if (p.last.host().to_string() != host || p.last.pid() == 0) return false;
+  return kill(static_cast<pid_t>(p.last.pid()), 0) != 0 && errno == ESRCH;
+}
 
 HealthWriter::HealthWriter(Node& node, const std::string& name, double period_s)
     : writer_(node.writer<msg::HeartbeatPubSubType>(topic::kHealth, profile::kHealthWriter)),
       period_(std::chrono::nanoseconds(static_cast<int64_t>(period_s * 1e9))) {
   beat_.name(name);
   beat_.pid(static_cast<uint32_t>(getpid()));
+  beat_.host(this_host());
   beat_.state(msg::STARTING);
   beat_.last_step(-1);
 }

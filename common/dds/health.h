@@ -49,6 +49,9 @@ class HealthMonitor {
     for (auto& [name, p] : peers_) p.seen += gap;
   }
   [[nodiscard]] const Peer* peer(const std::string& name) const;
+  // True if the peer runs on this host and its process no longer exists: a crash seen at once,
+  // without waiting for its heartbeat to time out.
+  [[nodiscard]] static bool process_gone(const Peer& p);
   [[nodiscard]] const std::map<std::string, Peer>& peers() const { return peers_; }
   std::map<std::string, Peer>& peers() { return peers_; }
 

@@ -54,7 +54,7 @@
         <heartbeatResponseDelay><sec>0</sec><nanosec>0</nanosec></heartbeatResponseDelay>
       </times>
     </data_reader>
-    <!-- The state stream offers a 30 ms deadline; the supervisor requests it (dds.service_timeout_ms). -->
+    <!-- The state stream offers a 50 ms deadline; the supervisor requests it (dds.service_timeout_ms). -->
     <data_writer profile_name="state_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1000</depth></historyQos>
@@ -62,7 +62,7 @@
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <deadline><period><sec>0</sec><nanosec>30000000</nanosec></period></deadline>
+        <deadline><period><sec>0</sec><nanosec>50000000</nanosec></period></deadline>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
       </qos>
       <times>
@@ -78,7 +78,7 @@
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <deadline><period><sec>0</sec><nanosec>30000000</nanosec></period></deadline>
+        <deadline><period><sec>0</sec><nanosec>50000000</nanosec></period></deadline>
       </qos>
       <times>
         <initialAcknackDelay><sec>0</sec><nanosec>0</nanosec></initialAcknackDelay>

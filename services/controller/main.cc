@@ -169,18 +169,25 @@ class ControllerService : public Service {
   void watch_supervisor(Clock::time_point now) {
     if (supervisor_lost_ || last_k_ < 0 || last_k_ >= p_.steps - 1) return;
     const auto* sup = peers_.peer(dds::service::kSupervisor);
-    if (sup == nullptr || now - sup->seen <= timeout_) return;
+    if (sup == nullptr) return;
+    std::string why;
+    if (now - last_pid_check_ >= std::chrono::milliseconds(5)) {
+      last_pid_check_ = now;
+      if (dds::HealthMonitor::process_gone(*sup)) why = fmt::format("its process {} is gone", sup->last.pid());
+    }
+    if (why.empty() && now - sup->seen > timeout_) {
+      why = fmt::format("no heartbeat for {:.0f} ms",
+                        std::chrono::duration<double, std::milli>(now - sup->seen).count());
+    }
+    if (why.empty()) return;
     supervisor_lost_ = true;
-    const double silent_ms = std::chrono::duration<double, std::milli>(now - sup->seen).count();
     dds::AlertEvent e;
     e.alert.id = dds::kControllerAlertBase + 1;
     e.alert.severity = Severity::kCritical;
     e.alert.joint = -1;
     e.alert.k = last_k_;
     e.alert.t = last_k_ * p_.dt;
-    e.alert.text = fmt::format(
-        "supervisor stopped answering (no heartbeat for {:.0f} ms): safe_stop applied by the controller",
-        silent_ms);
+    e.alert.text = "supervisor stopped answering (" + why + "): safe_stop applied by the controller";
     e.alert.response = Action::kSafeStop;
     e.alert.applied = true;
     e.source = dds::service::kController;
@@ -225,7 +232,7 @@ class ControllerService : public Service {
   int64_t status_k_ = -1;
   uint32_t status_commands_ = 0;
   bool supervisor_lost_ = false;
-  Clock::time_point wake_by_{};
+  Clock::time_point wake_by_{}, last_pid_check_{};
   int64_t last_k_ = -1;
   uint64_t steps_ = 0;
 };

@@ -199,12 +199,16 @@ class SupervisorService : public Service {
   // its deadline (realtime), is lost: once per service.
   void watch(Clock::time_point now) {
     if (last_k_ < 0 || last_k_ >= p_.steps - 1) return;
+    const bool check_pids = now - last_pid_check_ >= std::chrono::milliseconds(5);
+    if (check_pids) last_pid_check_ = now;
     for (const char* name : kWatched) {
       if (lost_.count(name) != 0) continue;
       const auto* peer = peers_.peer(name);
       std::string why;
       if (peer == nullptr) {
         why = "no heartbeat seen";
+      } else if (check_pids && dds::HealthMonitor::process_gone(*peer)) {
+        why = fmt::format("its process {} is gone", peer->last.pid());
       } else if (now - peer->seen > timeout_) {
         why = fmt::format("no heartbeat for {:.0f} ms",
                           std::chrono::duration<double, std::milli>(now - peer->seen).count());
@@ -255,7 +259,7 @@ class SupervisorService : public Service {
   std::vector<dds::AlertEvent> events_;
   std::set<std::string> lost_;
   uint32_t commands_ = 0;
-  Clock::time_point wake_by_{}, last_state_at_{};
+  Clock::time_point wake_by_{}, last_state_at_{}, last_pid_check_{};
   int64_t last_k_ = -1;
   uint64_t steps_ = 0;
 };
