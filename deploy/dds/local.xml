@@ -9,7 +9,7 @@
       <transport_descriptor>
         <transport_id>rfdi_shm</transport_id>
         <type>SHM</type>
-        <segment_size>4194304</segment_size>
+        <segment_size>16777216</segment_size>
         <port_queue_capacity>4096</port_queue_capacity>
       </transport_descriptor>
     </transport_descriptors>
