@@ -70,6 +70,7 @@ fdds::DataWriter* Node::create_writer(fdds::Topic* topic, const std::string& pro
     qos.durability().kind = event ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
     qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
     qos.history().depth = event ? 1 : 1000;
+    qos.data_sharing().off();
     if (event) {
       qos.resource_limits().max_instances = 100000;
       qos.resource_limits().max_samples = 100000;
@@ -94,6 +95,7 @@ fdds::DataReader* Node::create_reader(fdds::Topic* topic, const std::string& pro
     qos.durability().kind = event ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
     qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
     qos.history().depth = event ? 1 : 1000;
+    qos.data_sharing().off();
     if (event) {
       qos.resource_limits().max_instances = 100000;
       qos.resource_limits().max_samples = 100000;
