@@ -2,8 +2,8 @@
 <!-- rfdi QoS for every service on one host: shared-memory transport only, a short participant
      lease (a dead participant is dropped after 3 s; the supervisor's heartbeat watch is what
      reacts within milliseconds). Used by `rfdi run` unless told otherwise (the profile flag).
-     Data-sharing delivery is off: with it (Fast DDS's automatic choice for these bounded types)
-     a reader that fell behind drew repair storms that stalled lockstep runs for seconds.
+     Data-sharing delivery is off: it was on (Fast DDS's automatic choice for these bounded
+     types) in lockstep runs that stalled for seconds, their receive threads busy with GAPs.
      Load with the profile flag of any rfdi command (or FASTRTPS_DEFAULT_PROFILES_FILE=FILE). -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
