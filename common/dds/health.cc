@@ -49,13 +49,19 @@ std::chrono::nanoseconds HealthWriter::until_due(Clock::time_point now) const {
 HealthMonitor::HealthMonitor(Node& node)
     : reader_(node.reader<msg::HeartbeatPubSubType>(topic::kHealth, profile::kHealthReader)) {}
 
-void HealthMonitor::update(Clock::time_point now) {
+Clock::duration HealthMonitor::update(Clock::time_point now) {
+  Clock::duration stall{0};
+  if (wake_by_ != Clock::time_point{} && now - wake_by_ > std::chrono::milliseconds(5)) {
+    stall = now - wake_by_;
+    for (auto& [name, p] : peers_) p.seen += stall;
+  }
+  wake_by_ = {};
   drain(reader_, buf_, [&](const msg::Heartbeat& h) {
     Peer& p = peers_[h.name().to_string()];
     p.last = h;
     p.seen = now;
-    p.lost = false;
   });
+  return stall;
 }
 
 const HealthMonitor::Peer* HealthMonitor::peer(const std::string& name) const {

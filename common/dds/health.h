@@ -38,27 +38,24 @@ class HealthMonitor {
   struct Peer {
     msg::Heartbeat last;
     Clock::time_point seen{};
-    bool lost = false;  // declared lost (latched until it beats again)
   };
   explicit HealthMonitor(Node& node);
-  // Takes the waiting heartbeats.
-  void update(Clock::time_point now);
-  // The watcher itself did not run for `gap` (its own loop stalled, e.g. the machine or the VM
-  // paused): the peers' silence over that time says nothing about them, so it is not counted.
-  void credit(Clock::duration gap) {
-    for (auto& [name, p] : peers_) p.seen += gap;
-  }
+  // Takes the waiting heartbeats. If the watcher woke more than 5 ms after the time it gave
+  // waiting_until(), that stall was its own (the machine or the VM paused it): the peers'
+  // silence over it is not counted against them. Returns the time so discounted.
+  Clock::duration update(Clock::time_point now);
+  // The watcher is about to wait until at most `t`.
+  void waiting_until(Clock::time_point t) { wake_by_ = t; }
   [[nodiscard]] const Peer* peer(const std::string& name) const;
   // True if the peer runs on this host and its process no longer exists: a crash seen at once,
   // without waiting for its heartbeat to time out.
   [[nodiscard]] static bool process_gone(const Peer& p);
-  [[nodiscard]] const std::map<std::string, Peer>& peers() const { return peers_; }
-  std::map<std::string, Peer>& peers() { return peers_; }
 
  private:
   fdds::DataReader* reader_;
   msg::Heartbeat buf_;
   std::map<std::string, Peer> peers_;
+  Clock::time_point wake_by_{};
 };
 
 }  // namespace rfdi::dds

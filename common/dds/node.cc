@@ -59,25 +59,32 @@ fdds::Topic* Node::create_topic(const std::string& name, const std::string& type
   return t;
 }
 
-fdds::DataWriter* Node::create_writer(fdds::Topic* topic, const std::string& profile) {
-  fdds::DataWriter* w = nullptr;
-  if (have_profiles_) {
-    w = publisher_->create_datawriter_with_profile(topic, profile);
-  } else {
-    fdds::DataWriterQos qos = fdds::DATAWRITER_QOS_DEFAULT;
-    qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-    const bool event = profile == profile::kEventWriter || profile == profile::kHealthWriter;
-    qos.durability().kind = event ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
-    qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-    qos.history().depth = event ? 1 : 1000;
-    qos.data_sharing().off();
-    if (event) {
-      qos.resource_limits().max_instances = 100000;
-      qos.resource_limits().max_samples = 100000;
-      qos.resource_limits().max_samples_per_instance = 1;
-    }
-    w = publisher_->create_datawriter(topic, qos);
+namespace {
+
+// The built-in QoS when no profile file is given: the meaning of deploy/dds/local.xml's profiles
+// (events and heartbeats transient-local, one sample per instance; streams 1 s of history).
+template <typename Qos>
+Qos builtin_qos(Qos qos, bool event) {
+  qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  qos.durability().kind = event ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
+  qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+  qos.history().depth = event ? 1 : 1000;
+  qos.data_sharing().off();
+  if (event) {
+    qos.resource_limits().max_instances = 100000;
+    qos.resource_limits().max_samples = 100000;
+    qos.resource_limits().max_samples_per_instance = 1;
   }
+  return qos;
+}
+
+}  // namespace
+
+fdds::DataWriter* Node::create_writer(fdds::Topic* topic, const std::string& profile) {
+  const bool event = profile == profile::kEventWriter || profile == profile::kHealthWriter;
+  fdds::DataWriter* w =
+      have_profiles_ ? publisher_->create_datawriter_with_profile(topic, profile)
+                     : publisher_->create_datawriter(topic, builtin_qos(fdds::DATAWRITER_QOS_DEFAULT, event));
   if (w == nullptr) {
     throw DdsError("cannot create a writer on " + topic->get_name() + " with profile '" + profile + "'");
   }
@@ -85,24 +92,10 @@ fdds::DataWriter* Node::create_writer(fdds::Topic* topic, const std::string& pro
 }
 
 fdds::DataReader* Node::create_reader(fdds::Topic* topic, const std::string& profile) {
-  fdds::DataReader* r = nullptr;
-  if (have_profiles_) {
-    r = subscriber_->create_datareader_with_profile(topic, profile);
-  } else {
-    fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
-    qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-    const bool event = profile == profile::kEventReader || profile == profile::kHealthReader;
-    qos.durability().kind = event ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
-    qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-    qos.history().depth = event ? 1 : 1000;
-    qos.data_sharing().off();
-    if (event) {
-      qos.resource_limits().max_instances = 100000;
-      qos.resource_limits().max_samples = 100000;
-      qos.resource_limits().max_samples_per_instance = 1;
-    }
-    r = subscriber_->create_datareader(topic, qos);
-  }
+  const bool event = profile == profile::kEventReader || profile == profile::kHealthReader;
+  fdds::DataReader* r =
+      have_profiles_ ? subscriber_->create_datareader_with_profile(topic, profile)
+                     : subscriber_->create_datareader(topic, builtin_qos(fdds::DATAREADER_QOS_DEFAULT, event));
   if (r == nullptr) {
     throw DdsError("cannot create a reader on " + topic->get_name() + " with profile '" + profile + "'");
   }

@@ -66,10 +66,6 @@ class ControllerService : public Service {
         });
       }
       const auto now = Clock::now();
-      // Woken this much after the wait should have ended: a stall of the watcher, not the peers'.
-      if (wake_by_ != Clock::time_point{} && now - wake_by_ > std::chrono::milliseconds(5)) {
-        peers_.credit(now - wake_by_);
-      }
       peers_.update(now);
       watch_supervisor(now);
       process();
@@ -85,7 +81,7 @@ class ControllerService : public Service {
       b.rejected(state_rejects_.count() + command_rejects_.count() + status_rejects_.count());
       health_.tick(now);
       const auto wait = std::min<std::chrono::nanoseconds>(health_.until_due(now), timeout_ / 4);
-      wake_by_ = Clock::now() + wait;
+      peers_.waiting_until(Clock::now() + wait);
       node_.wait(wait);
     }
     return 0;
@@ -232,7 +228,7 @@ class ControllerService : public Service {
   int64_t status_k_ = -1;
   uint32_t status_commands_ = 0;
   bool supervisor_lost_ = false;
-  Clock::time_point wake_by_{}, last_pid_check_{};
+  Clock::time_point last_pid_check_{};
   int64_t last_k_ = -1;
   uint64_t steps_ = 0;
 };

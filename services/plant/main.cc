@@ -73,9 +73,10 @@ class PlantService : public Service {
     health_.beat().state(completed ? msg::FINISHED : msg::SHUTTING_DOWN);
     health_.tick(Clock::now(), true);
     log_->info("{} {} steps; step period p50 {:.1f} us, p99 {:.1f} us, max {:.1f} us; {} missed "
-               "commands; {} overruns (schedule moved); {} dropped inputs",
+               "commands ({} of them answered late); {} overruns (schedule moved); {} dropped "
+               "inputs",
                completed ? "finished" : "stopped after", plant_.step_index(),
-               periods_.quantile(0.5), periods_.quantile(0.99), periods_.max(), misses_,
+               periods_.quantile(0.5), periods_.quantile(0.99), periods_.max(), misses_, late_,
                overruns_, rejects_.count());
     while (!node_.stopped()) {
       node_.wait(health_.until_due(Clock::now()));

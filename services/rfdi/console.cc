@@ -41,8 +41,7 @@ void on_signal(int) { g_stop = 1; }
 
 }  // namespace
 
-namespace {
-int show_alerts_on_dds(const ConsoleFlags& f) {
+int show_alerts(const ConsoleFlags& f) {
   try {
     dds::Node node("rfdi-alerts", f.domain, profile_or_default(f.profile));
     auto* r = node.reader<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventReader);
@@ -95,7 +94,7 @@ int show_alerts_on_dds(const ConsoleFlags& f) {
   }
 }
 
-int acknowledge_on_dds(const ConsoleFlags& f) {
+int acknowledge_alert(const ConsoleFlags& f) {
   try {
     dds::Node node("rfdi-ack", f.domain, profile_or_default(f.profile));
     auto* r = node.reader<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventReader);
@@ -141,10 +140,5 @@ int acknowledge_on_dds(const ConsoleFlags& f) {
   }
 }
 
-
-}  // namespace
-
-int show_alerts(const ConsoleFlags& f) { return show_alerts_on_dds(f); }
-int acknowledge_alert(const ConsoleFlags& f) { return acknowledge_on_dds(f); }
 
 }  // namespace rfdi

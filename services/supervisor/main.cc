@@ -63,12 +63,7 @@ class SupervisorService : public Service {
       drain_inputs();
       process();
       const auto now = Clock::now();
-      // Woken this much after the wait should have ended: a stall of the watcher, not the peers'.
-      if (wake_by_ != Clock::time_point{} && now - wake_by_ > std::chrono::milliseconds(5)) {
-        peers_.credit(now - wake_by_);
-        last_state_at_ += now - wake_by_;
-      }
-      peers_.update(now);
+      last_state_at_ += peers_.update(now);  // its own stall is not the plant's silence either
       watch(now);
       if (health_.beat().state() == msg::STARTING && dds::Node::matched(state_r_) >= 1 &&
           dds::Node::matched(residual_r_) >= 1 && dds::Node::matched(signature_r_) >= 1 &&
@@ -83,7 +78,7 @@ class SupervisorService : public Service {
                  ack_rejects_.count());
       health_.tick(now);
       const auto wait = std::min<std::chrono::nanoseconds>(health_.until_due(now), timeout_ / 4);
-      wake_by_ = Clock::now() + std::max<std::chrono::nanoseconds>(wait, std::chrono::milliseconds(1));
+      peers_.waiting_until(Clock::now() + std::max<std::chrono::nanoseconds>(wait, std::chrono::milliseconds(1)));
       node_.wait(wait);
     }
     return 0;
@@ -259,7 +254,7 @@ class SupervisorService : public Service {
   std::vector<dds::AlertEvent> events_;
   std::set<std::string> lost_;
   uint32_t commands_ = 0;
-  Clock::time_point wake_by_{}, last_state_at_{}, last_pid_check_{};
+  Clock::time_point last_state_at_{}, last_pid_check_{};
   int64_t last_k_ = -1;
   uint64_t steps_ = 0;
 };

@@ -163,9 +163,21 @@ class System : public ::testing::Test {
     for (const auto& n : rfdi::fastdds_shm_files()) {
       if (shm_before_.count(n) == 0) created.insert(n);
     }
-    // The helpers are the test's own, and Fast DDS leaves port files behind even on a clean
-    // exit: clean theirs; then nothing may be left (rfdi run cleans after its services itself).
-    if (!helpers_.empty()) rfdi::remove_run_shm(created, domain_, pids);
+    // The helpers (rogue, consoles) are the test's own, and Fast DDS leaves a port file (and its
+    // mutex) behind even on a clean exit: remove those, the ports of this domain nobody holds a
+    // lock on. Anything else left (a segment, a lock file) fails the check below; rfdi run must
+    // have cleaned after its services itself.
+    if (!helpers_.empty()) {
+      std::set<std::string> clean_ports;
+      for (const auto& n : created) {
+        const bool port = n.rfind("fastrtps_port", 0) == 0 || n.rfind("sem.fastrtps_port", 0) == 0;
+        const std::string stem = n.rfind("sem.", 0) == 0 ? n.substr(4, n.size() - 10) : n;
+        if (port && !created.count(stem + "_el") && !created.count(stem + "_sl")) {
+          clean_ports.insert(n);
+        }
+      }
+      rfdi::remove_run_shm(clean_ports, domain_, {});
+    }
     std::string left;
     for (const auto& n : rfdi::fastdds_shm_files()) {
       if (shm_before_.count(n) == 0) left += " " + n;
