@@ -74,7 +74,7 @@ target_compile_options(rfdi_msgs PRIVATE -w)
 target_link_libraries(rfdi_msgs PUBLIC fastrtps)
 
 # --- DDS helpers (participant, translators, heartbeats) and the services' shared shell ----------
-add_library(rfdi_dds common/dds/node.cc common/dds/translate.cc common/dds/health.cc)
+add_library(rfdi_dds common/dds/node.cc common/dds/translate.cc common/dds/health.cc common/dds/outbox.cc)
 target_link_libraries(rfdi_dds PUBLIC rfdi_msgs rfdi_supervise rfdi_control)
 
 add_library(rfdi_service services/common/service.cc services/common/log.cc)

@@ -4,3 +4,5 @@ target_compile_definitions(rfdi_bench PRIVATE RFDI_SOURCE_DIR="${CMAKE_SOURCE_DI
 add_executable(rfdi_pingpong dds_pingpong.cc)
 target_link_libraries(rfdi_pingpong PRIVATE rfdi_dds CLI11::CLI11)
 target_compile_definitions(rfdi_pingpong PRIVATE RFDI_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_executable(rfdi_timer_floor timer_floor.cc)
+target_link_libraries(rfdi_timer_floor PRIVATE CLI11::CLI11)

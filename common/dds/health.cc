@@ -38,7 +38,11 @@ HealthWriter::HealthWriter(Node& node, const std::string& name, double period_s)
 void HealthWriter::tick(Clock::time_point now, bool force) {
   if (!force && now - last_ < period_) return;
   last_ = now;
-  writer_->write(&beat_);
+  if (outbox_ == nullptr) {
+    writer_->write(&beat_);
+  } else {
+    outbox_->post([w = writer_, b = beat_]() mutable { w->write(&b); });
+  }
 }
 
 std::chrono::nanoseconds HealthWriter::until_due(Clock::time_point now) const {

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "common/dds/node.h"
+#include "common/dds/outbox.h"
 #include "idl/rfdi.h"
 
 namespace rfdi::dds {
@@ -22,11 +23,14 @@ class HealthWriter {
   msg::Heartbeat& beat() { return beat_; }
   // Publishes if a period has passed since the last one, or now if `force`.
   void tick(Clock::time_point now, bool force = false);
+  // From now on, heartbeats are written through `outbox` (nullptr: directly).
+  void send_through(Outbox* outbox) { outbox_ = outbox; }
   // Time until the next heartbeat is due (for the loop's wait).
   [[nodiscard]] std::chrono::nanoseconds until_due(Clock::time_point now) const;
 
  private:
   fdds::DataWriter* writer_;
+  Outbox* outbox_ = nullptr;
   msg::Heartbeat beat_;
   std::chrono::nanoseconds period_;
   Clock::time_point last_{};

@@ -59,6 +59,11 @@ inline constexpr int kSignature = 2;  // supervisor, recorder
 inline constexpr int kStatus = 2;     // controller, recorder (lockstep; nobody in realtime)
 }  // namespace readers
 
+// Writers of the alert topic in a whole system: the supervisor and the controller.
+namespace writers {
+inline constexpr int kAlert = 2;
+}  // namespace writers
+
 // Alert ids: the supervisor counts from 1; the controller (raising an alert when the supervisor
 // is lost) from kControllerAlertBase + 1, so the two never collide.
 inline constexpr unsigned long long kControllerAlertBase = 1000000;

@@ -9,8 +9,8 @@ namespace rfdi::dds {
 using eprosima::fastrtps::types::ReturnCode_t;
 
 Node::Node(const std::string& name, int domain, const std::string& profile_file,
-           std::chrono::nanoseconds poll)
-    : poll_(poll) {
+           Dispatch dispatch)
+    : dispatch_(dispatch) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantFactoryQos fqos;
   factory->get_qos(fqos);
@@ -61,16 +61,27 @@ fdds::Topic* Node::create_topic(const std::string& name, const std::string& type
 
 namespace {
 
+enum class Kind { kStream, kEvent, kHealth };
+
+Kind kind_of(const std::string& profile) {
+  if (profile == profile::kHealthWriter || profile == profile::kHealthReader) return Kind::kHealth;
+  if (profile == profile::kEventWriter || profile == profile::kEventReader) return Kind::kEvent;
+  return Kind::kStream;
+}
+
 // The built-in QoS when no profile file is given: the meaning of deploy/dds/local.xml's profiles
-// (events and heartbeats transient-local, one sample per instance; streams 1 s of history).
+// (events reliable and transient-local, one sample per instance; heartbeats best-effort, one
+// per instance; streams reliable, 1 s of history).
 template <typename Qos>
-Qos builtin_qos(Qos qos, bool event) {
-  qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+Qos builtin_qos(Qos qos, Kind kind) {
+  const bool event = kind == Kind::kEvent;
+  qos.reliability().kind =
+      kind == Kind::kHealth ? fdds::BEST_EFFORT_RELIABILITY_QOS : fdds::RELIABLE_RELIABILITY_QOS;
   qos.durability().kind = event ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
   qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-  qos.history().depth = event ? 1 : 1000;
+  qos.history().depth = kind == Kind::kStream ? 1000 : 1;
   qos.data_sharing().off();
-  if (event) {
+  if (kind != Kind::kStream) {
     qos.resource_limits().max_instances = 100000;
     qos.resource_limits().max_samples = 100000;
     qos.resource_limits().max_samples_per_instance = 1;
@@ -81,10 +92,9 @@ Qos builtin_qos(Qos qos, bool event) {
 }  // namespace
 
 fdds::DataWriter* Node::create_writer(fdds::Topic* topic, const std::string& profile) {
-  const bool event = profile == profile::kEventWriter || profile == profile::kHealthWriter;
   fdds::DataWriter* w =
       have_profiles_ ? publisher_->create_datawriter_with_profile(topic, profile)
-                     : publisher_->create_datawriter(topic, builtin_qos(fdds::DATAWRITER_QOS_DEFAULT, event));
+                     : publisher_->create_datawriter(topic, builtin_qos(fdds::DATAWRITER_QOS_DEFAULT, kind_of(profile)));
   if (w == nullptr) {
     throw DdsError("cannot create a writer on " + topic->get_name() + " with profile '" + profile + "'");
   }
@@ -92,18 +102,18 @@ fdds::DataWriter* Node::create_writer(fdds::Topic* topic, const std::string& pro
 }
 
 fdds::DataReader* Node::create_reader(fdds::Topic* topic, const std::string& profile) {
-  const bool event = profile == profile::kEventReader || profile == profile::kHealthReader;
   fdds::DataReader* r =
       have_profiles_ ? subscriber_->create_datareader_with_profile(topic, profile)
-                     : subscriber_->create_datareader(topic, builtin_qos(fdds::DATAREADER_QOS_DEFAULT, event));
+                     : subscriber_->create_datareader(topic, builtin_qos(fdds::DATAREADER_QOS_DEFAULT, kind_of(profile)));
   if (r == nullptr) {
     throw DdsError("cannot create a reader on " + topic->get_name() + " with profile '" + profile + "'");
   }
-  if (poll_.count() == 0) {
+  if (dispatch_.kind == Dispatch::kWaitSet) {
     r->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
     waitset_.attach_condition(r->get_statuscondition());
     readers_.push_back(r);
   }
+  all_readers_.push_back(r);
   return r;
 }
 
@@ -113,10 +123,54 @@ void Node::enable() {
   }
 }
 
+namespace {
+
+int64_t steady_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace
+
+void Node::run(const std::function<std::chrono::nanoseconds()>& once) {
+  if (dispatch_.kind != Dispatch::kReceiveThread) {
+    while (!stop_.load()) wait(once());
+    return;
+  }
+  once_ = &once;
+  for (auto* r : all_readers_) r->set_listener(&kick_, fdds::StatusMask::data_available());
+  while (!stop_.load()) {
+    kick();
+    const int64_t until = due_ns_.load();
+    sleeping_until_ns_.store(until);
+    guard_.set_trigger_value(false);
+    // A receive thread that moved due_ns_ earlier since it was read triggers the guard.
+    if (due_ns_.load() < until || stop_.load()) continue;
+    wait(std::chrono::nanoseconds(std::max<int64_t>(0, until - steady_ns())));
+  }
+  for (auto* r : all_readers_) r->set_listener(nullptr);
+  std::lock_guard<std::mutex> l(once_mu_);  // a once() still running finishes first
+  once_ = nullptr;
+}
+
+void Node::kick() {
+  pending_.store(true);
+  while (pending_.load()) {
+    std::unique_lock<std::mutex> l(once_mu_, std::try_to_lock);
+    if (!l.owns_lock()) return;  // the thread that holds it sees pending_ after unlocking
+    pending_.store(false);
+    if (stop_.load() || once_ == nullptr) return;
+    const int64_t due = steady_ns() + (*once_)().count();
+    due_ns_.store(due);
+    if (due < sleeping_until_ns_.load()) guard_.set_trigger_value(true);
+  }
+}
+
 void Node::wait(std::chrono::nanoseconds timeout) {
   if (stop_.load()) return;
   fdds::ConditionSeq active;
-  if (poll_.count() > 0) timeout = std::min(timeout, poll_);
+  if (dispatch_.kind == Dispatch::kPoll) timeout = std::min(timeout, dispatch_.poll);
   const auto ns = std::max<int64_t>(0, timeout.count());
   waitset_.wait(active, eprosima::fastrtps::Duration_t(static_cast<int32_t>(ns / 1000000000),
                                          static_cast<uint32_t>(ns % 1000000000)));

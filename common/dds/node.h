@@ -1,12 +1,15 @@
-// A service's DDS side: one participant, its topics, writers and readers, and one wait set that
-// wakes the service loop when any reader has data or stop() is called (Fast DDS's hello_world
-// shape). Profiles come from the XML file given at construction; every creation failure throws
-// DdsError naming what could not be created. Not copyable or movable: it owns DDS entities.
+// A service's DDS side: one participant, its topics, writers and readers, and the service loop
+// (run()): its work woken by a wait set, by a poll period, or run in Fast DDS's receive thread as
+// samples arrive. Profiles come from the XML file given at construction; every creation failure
+// throws DdsError naming what could not be created. Not copyable or movable: it owns DDS
+// entities.
 #pragma once
 
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <map>
+#include <mutex>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -32,6 +35,22 @@ class DdsError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// How run() wakes the service's work.
+struct Dispatch {
+  enum Kind {
+    kWaitSet,        // this thread, woken by a wait set on every reader (and stop())
+    kPoll,           // this thread, every `poll`: drains whatever came in since the last
+    kReceiveThread,  // Fast DDS's receive thread, as each sample arrives; this thread only
+                     // for the timeouts
+  };
+  Kind kind = kWaitSet;
+  std::chrono::nanoseconds poll{0};
+
+  static Dispatch wait_set() { return {kWaitSet, {}}; }
+  static Dispatch poll_every(std::chrono::nanoseconds p) { return {kPoll, p}; }
+  static Dispatch receive_thread() { return {kReceiveThread, {}}; }
+};
+
 class Node {
  public:
   // Creates the participant for `domain` with the participant profile of `profile_file` ("" =
@@ -39,9 +58,8 @@ class Node {
   // topic, writer and reader, then enable(). Fast DDS 2.9's type-object registry is not safe
   // against its discovery thread building remote types while this thread registers ours, so no
   // discovery runs until every type is registered. `name` becomes the participant name.
-  // `poll` > 0: see poll_every().
   Node(const std::string& name, int domain, const std::string& profile_file,
-       std::chrono::nanoseconds poll = std::chrono::nanoseconds(0));
+       Dispatch dispatch = Dispatch::wait_set());
   ~Node();
   Node(const Node&) = delete;
   Node& operator=(const Node&) = delete;
@@ -51,7 +69,7 @@ class Node {
   fdds::DataWriter* writer(const std::string& topic, const std::string& profile) {
     return create_writer(register_topic<PubSub>(topic), profile);
   }
-  // A reader; its data-available condition wakes wait().
+  // A reader; its data wakes the loop (see Dispatch).
   template <typename PubSub>
   fdds::DataReader* reader(const std::string& topic, const std::string& profile) {
     return create_reader(register_topic<PubSub>(topic), profile);
@@ -60,14 +78,21 @@ class Node {
   // Starts discovery and communication. Create no more entities after this.
   void enable();
 
-  // Polling (construction with `poll` > 0) instead of waking on every sample: readers do not
-  // wake wait(), which then sleeps at most `poll`. For services that need not answer within a
-  // step (the recorder; the estimators in realtime mode): each wake-up costs tens of
-  // microseconds on a small machine, and a poll drains every sample that came in since the last.
+  // The service loop, until stop(): `once` takes what the readers hold, does the work, and
+  // returns how long it may wait before it must run again (a heartbeat due, a watch). It runs
+  // when a reader has data (at once, or at the next poll) and when that time is up; never on two
+  // threads at a time, and never after run() returns.
+  // With Dispatch::kReceiveThread it runs in Fast DDS's receive thread, which saves handing
+  // each sample over to this thread: a wake-up of a second thread costs tens of microseconds on
+  // a small virtual machine (the ping-pong bench measures both). A receive thread that finds
+  // `once` running elsewhere does not wait for it (the reader's own lock is held then, and the
+  // other thread may need it); it leaves a note that makes that thread run `once` again.
+  void run(const std::function<std::chrono::nanoseconds()>& once);
 
-  // Blocks until a reader has data, stop() was called, or `timeout` passed.
+  // For loops of their own (the plant): blocks until a reader has data, stop() was called, or
+  // `timeout` passed (at most the poll period). Not with Dispatch::kReceiveThread.
   void wait(std::chrono::nanoseconds timeout);
-  // Thread-safe; wakes wait().
+  // Thread-safe; wakes wait() and ends run().
   void stop();
   [[nodiscard]] bool stopped() const { return stop_.load(); }
 
@@ -85,6 +110,17 @@ class Node {
     }
     return topics_[name] = create_topic(name, type.get_type_name());
   }
+  class Kick : public fdds::DataReaderListener {
+   public:
+    explicit Kick(Node& n) : node_(n) {}
+    void on_data_available(fdds::DataReader*) override { node_.kick(); }
+
+   private:
+    Node& node_;
+  };
+  // Runs once_ unless another thread is running it; then makes that thread run it again.
+  void kick();
+
   fdds::Topic* create_topic(const std::string& name, const std::string& type);
   fdds::DataWriter* create_writer(fdds::Topic* topic, const std::string& profile);
   fdds::DataReader* create_reader(fdds::Topic* topic, const std::string& profile);
@@ -93,12 +129,20 @@ class Node {
   fdds::Publisher* publisher_ = nullptr;
   fdds::Subscriber* subscriber_ = nullptr;
   std::map<std::string, fdds::Topic*> topics_;
-  std::vector<fdds::DataReader*> readers_;
+  std::vector<fdds::DataReader*> readers_;      // attached to the wait set
+  std::vector<fdds::DataReader*> all_readers_;
   fdds::WaitSet waitset_;
   fdds::GuardCondition guard_;
   std::atomic<bool> stop_{false};
-  std::chrono::nanoseconds poll_{0};
+  Dispatch dispatch_;
   bool have_profiles_ = false;
+  // kReceiveThread: the loop's work, who runs it, and when it must next run (steady-clock ns).
+  Kick kick_{*this};
+  const std::function<std::chrono::nanoseconds()>* once_ = nullptr;
+  std::mutex once_mu_;
+  std::atomic<bool> pending_{false};
+  std::atomic<int64_t> due_ns_{0};
+  std::atomic<int64_t> sleeping_until_ns_{0};
 };
 
 // Takes every sample waiting on `r`, calling on_sample(const T&) for each valid one.

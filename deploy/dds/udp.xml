@@ -143,52 +143,44 @@
         <heartbeatResponseDelay><sec>0</sec><nanosec>0</nanosec></heartbeatResponseDelay>
       </times>
     </data_reader>
-    <!-- Heartbeats on rfdi/health, one instance per service. -->
+    <!-- Heartbeats on rfdi/health, one instance per service: best-effort and volatile. A beat
+         is superseded by the next one 10 ms later, so resending a lost one is worthless; and a
+         reliable keyed writer whose readers fell behind answered their NACKs with GAPs of
+         hundreds of replaced samples, which Fast DDS 2.9 processes one sequence number at a
+         time: a reader's receive thread (the plant's, in one long lockstep run) was kept busy
+         for seconds. A late joiner sees every service within one heartbeat period. -->
     <data_writer profile_name="health_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
-        <!-- One sample per instance (alert id, diagnosis index, command seq, service name); Fast
-             DDS's default of 10 instances would refuse the eleventh alert. -->
         <resourceLimitsQos>
-          <max_samples>100000</max_samples>
-          <max_instances>100000</max_instances>
+          <max_samples>1000</max_samples>
+          <max_instances>1000</max_instances>
           <max_samples_per_instance>1</max_samples_per_instance>
-          <allocated_samples>64</allocated_samples>
+          <allocated_samples>16</allocated_samples>
         </resourceLimitsQos>
       </topic>
       <qos>
-        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
-        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
         <data_sharing><kind>OFF</kind></data_sharing>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
       </qos>
-      <times>
-        <initialHeartbeatDelay><sec>0</sec><nanosec>1000000</nanosec></initialHeartbeatDelay>
-        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
-        <nackResponseDelay><sec>0</sec><nanosec>0</nanosec></nackResponseDelay>
-      </times>
     </data_writer>
     <data_reader profile_name="health_reader">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
-        <!-- One sample per instance (alert id, diagnosis index, command seq, service name); Fast
-             DDS's default of 10 instances would refuse the eleventh alert. -->
         <resourceLimitsQos>
-          <max_samples>100000</max_samples>
-          <max_instances>100000</max_instances>
+          <max_samples>1000</max_samples>
+          <max_instances>1000</max_instances>
           <max_samples_per_instance>1</max_samples_per_instance>
-          <allocated_samples>64</allocated_samples>
+          <allocated_samples>16</allocated_samples>
         </resourceLimitsQos>
       </topic>
       <qos>
-        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
-        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
-      <times>
-        <initialAcknackDelay><sec>0</sec><nanosec>0</nanosec></initialAcknackDelay>
-        <heartbeatResponseDelay><sec>0</sec><nanosec>0</nanosec></heartbeatResponseDelay>
-      </times>
     </data_reader>
   </profiles>
 </dds>

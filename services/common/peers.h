@@ -31,6 +31,7 @@ inline void fill_period_stats(msg::Heartbeat& b, const PeriodHistogram& h) {
   b.period_max_us(h.max());
 }
 
+
 }  // namespace rfdi
 
 namespace rfdi {
@@ -43,11 +44,14 @@ inline std::chrono::nanoseconds lost_after(const SystemParams& p) {
   return p.mode == "realtime" ? t : std::max<std::chrono::nanoseconds>(t, std::chrono::seconds(2));
 }
 
-// The estimators' poll period: 0 (wake on every sample) in lockstep, where the controller waits
-// for them; 1 ms in realtime, where the loop does not, and a wake-up per sample would cost more
-// CPU than a small machine has at 1 kHz.
-inline std::chrono::nanoseconds estimator_poll(const SystemParams& p) {
-  return p.mode == "realtime" ? std::chrono::milliseconds(1) : std::chrono::nanoseconds(0);
+// How the estimators (detector, identifier, supervisor) are woken. Lockstep: in the receive
+// thread, at once, since the controller waits for them (their hand-over to a thread of their own
+// was a quarter of the system's CPU time). Realtime: a poll every millisecond, which the
+// controller does not wait for; measured on the 2-vCPU machine, it took less CPU than the
+// receive thread there (README, Measured).
+inline dds::Dispatch estimator_dispatch(const SystemParams& p) {
+  return p.mode == "realtime" ? dds::Dispatch::poll_every(std::chrono::milliseconds(1))
+                              : dds::Dispatch::receive_thread();
 }
 
 }  // namespace rfdi

@@ -29,7 +29,7 @@ class ControllerService : public Service {
   ControllerService(const SystemParams& p, std::shared_ptr<spdlog::logger> log)
       : p_(p),
         log_(std::move(log)),
-        node_("rfdi-controller", p.dds_domain, p.dds_profile_file),
+        node_("rfdi-controller", p.dds_domain, p.dds_profile_file, dds::Dispatch::receive_thread()),
         model_(make_estimator_model(p)),
         controller_(*model_, p.controller),
         n_(model_->dof()),
@@ -54,7 +54,7 @@ class ControllerService : public Service {
 
   int run() override {
     node_.enable();
-    while (!node_.stopped()) {
+    node_.run([&] {
       dds::drain(state_r_, state_msg_, [&](const msg::JointState& m) { on_state(m); });
       dds::drain(accommodation_r_, accommodation_msg_,
                  [&](const msg::AccommodationCommand& m) { on_command(m); });
@@ -82,8 +82,8 @@ class ControllerService : public Service {
       health_.tick(now);
       const auto wait = std::min<std::chrono::nanoseconds>(health_.until_due(now), timeout_ / 4);
       peers_.waiting_until(Clock::now() + wait);
-      node_.wait(wait);
-    }
+      return wait;
+    });
     return 0;
   }
 

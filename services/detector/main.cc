@@ -21,7 +21,7 @@ class DetectorService : public Service {
   DetectorService(const SystemParams& p, std::shared_ptr<spdlog::logger> log)
       : p_(p),
         log_(std::move(log)),
-        node_("rfdi-detector", p.dds_domain, p.dds_profile_file, estimator_poll(p)),
+        node_("rfdi-detector", p.dds_domain, p.dds_profile_file, estimator_dispatch(p)),
         model_(make_estimator_model(p)),
         detector_(*model_, p.detector),
         n_(model_->dof()),
@@ -35,7 +35,7 @@ class DetectorService : public Service {
 
   int run() override {
     node_.enable();
-    while (!node_.stopped()) {
+    node_.run([&] {
       dds::drain(state_r_, state_msg_, [&](const msg::JointState& m) { on_state(m); });
       const auto now = Clock::now();
       if (health_.beat().state() == msg::STARTING && dds::Node::matched(state_r_) >= 1 &&
@@ -48,8 +48,8 @@ class DetectorService : public Service {
       b.steps(steps_);
       b.rejected(rejects_.count());
       health_.tick(now);
-      node_.wait(health_.until_due(now));
-    }
+      return health_.until_due(now);
+    });
     return 0;
   }
 

@@ -23,7 +23,7 @@ class IdentifierService : public Service {
   IdentifierService(const SystemParams& p, std::shared_ptr<spdlog::logger> log)
       : p_(p),
         log_(std::move(log)),
-        node_("rfdi-identifier", p.dds_domain, p.dds_profile_file, estimator_poll(p)),
+        node_("rfdi-identifier", p.dds_domain, p.dds_profile_file, estimator_dispatch(p)),
         model_(make_estimator_model(p)),
         identifier_(make_identifier(*model_, p.identifier)),
         n_(model_->dof()),
@@ -38,7 +38,7 @@ class IdentifierService : public Service {
 
   int run() override {
     node_.enable();
-    while (!node_.stopped()) {
+    node_.run([&] {
       dds::drain(state_r_, state_msg_, [&](const msg::JointState& m) {
         const std::string why = dds::from_msg(m, n_, state_tmp_);
         if (!why.empty()) return state_rejects_.reject(m.k(), why);
@@ -68,8 +68,8 @@ class IdentifierService : public Service {
       b.steps(steps_);
       b.rejected(state_rejects_.count() + residual_rejects_.count());
       health_.tick(now);
-      node_.wait(health_.until_due(now));
-    }
+      return health_.until_due(now);
+    });
     return 0;
   }
 

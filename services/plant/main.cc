@@ -3,7 +3,9 @@
 //   lockstep: state k, then wait for the torque answering k, then advance.
 //   realtime: paced by CLOCK_MONOTONIC at 1/dt; a command that has not arrived by its step's
 //             deadline is a miss: the last torque is held, and after plant.command_miss_limit
-//             consecutive misses every joint is braked (latched; the arm stays braked).
+//             consecutive misses every joint is braked (latched; the arm stays braked). The loop
+//             never writes to DDS itself: state, truth and heartbeats go out through an Outbox,
+//             so a writer that blocks (common/dds/outbox.h) cannot stop it stepping and braking.
 // It starts a run only when every other service reports READY (their readers matched).
 #include <sys/resource.h>
 
@@ -64,6 +66,10 @@ class PlantService : public Service {
   int run() override {
     node_.enable();
     if (!wait_for_peers()) return node_.stopped() ? 0 : 1;
+    if (p_.mode == "realtime") {
+      outbox_ = std::make_unique<dds::Outbox>(4096);
+      health_.send_through(outbox_.get());
+    }
     health_.beat().state(msg::RUNNING);
     health_.tick(Clock::now(), true);
     log_->info("running {} steps in {} mode (start-up took {:.2f} s of CPU)", p_.steps, p_.mode,
@@ -73,11 +79,15 @@ class PlantService : public Service {
     health_.beat().state(completed ? msg::FINISHED : msg::SHUTTING_DOWN);
     health_.tick(Clock::now(), true);
     log_->info("{} {} steps; step period p50 {:.1f} us, p99 {:.1f} us, max {:.1f} us; {} missed "
-               "commands ({} of them answered late); {} overruns (schedule moved); {} dropped "
-               "inputs",
+               "commands ({} of them answered late, at most {} in a row); {} overruns (schedule "
+               "moved); {} dropped inputs",
                completed ? "finished" : "stopped after", plant_.step_index(),
                periods_.quantile(0.5), periods_.quantile(0.99), periods_.max(), misses_, late_,
-               overruns_, rejects_.count());
+               longest_miss_run_, overruns_, rejects_.count());
+    if (outbox_ != nullptr) {
+      log_->info("outbox: longest write {:.1f} ms, {} writes dropped (queue full)",
+                 outbox_->longest_write_s() * 1e3, outbox_->dropped());
+    }
     while (!node_.stopped()) {
       node_.wait(health_.until_due(Clock::now()));
       take_command(plant_.step_index(), true);  // late answers; unread ones would keep waking us
@@ -123,6 +133,13 @@ class PlantService : public Service {
     last_publish_ = now;
     dds::to_msg(plant_.sample(), state_msg_);
     dds::to_msg(plant_.truth(), truth_msg_);
+    if (outbox_ != nullptr) {
+      outbox_->post([s = state_w_, t = truth_w_, state = state_msg_, truth = truth_msg_]() mutable {
+        s->write(&state);
+        t->write(&truth);
+      });
+      return;
+    }
     state_w_->write(&state_msg_);
     truth_w_->write(&truth_msg_);
   }
@@ -239,6 +256,7 @@ class PlantService : public Service {
       } else {
         ++misses_;
         ++consecutive;
+        longest_miss_run_ = std::max<uint64_t>(longest_miss_run_, static_cast<uint64_t>(consecutive));
         cmd_ = held_cmd_;  // the last torque, held
         if (consecutive >= p_.command_miss_limit && !watchdog) {
           watchdog = true;
@@ -268,6 +286,7 @@ class PlantService : public Service {
   dds::HealthWriter health_;
   dds::HealthMonitor peers_;
   RejectLog rejects_;
+  std::unique_ptr<dds::Outbox> outbox_;  // realtime only; destroyed (drained) first
   msg::JointState state_msg_;
   msg::PlantTruth truth_msg_;
   msg::TorqueCommand torque_msg_;
@@ -278,7 +297,7 @@ class PlantService : public Service {
   PeriodHistogram periods_;
   bool published_once_ = false;
   Clock::time_point last_publish_{};
-  uint64_t misses_ = 0, late_ = 0, overruns_ = 0;
+  uint64_t misses_ = 0, late_ = 0, overruns_ = 0, longest_miss_run_ = 0;
 };
 
 }  // namespace

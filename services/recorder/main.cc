@@ -48,7 +48,7 @@ class RecorderService : public Service {
       : p_(p),
         log_(std::move(log)),
         report_path_(std::move(report)),
-        node_("rfdi-recorder", p.dds_domain, p.dds_profile_file, std::chrono::milliseconds(5)),
+        node_("rfdi-recorder", p.dds_domain, p.dds_profile_file, dds::Dispatch::poll_every(std::chrono::milliseconds(5))),
         n_(static_cast<int>(p.plant.q0.size())),
         lockstep_(p.mode == "lockstep"),
         eval_(p_),

@@ -51,11 +51,12 @@ int show_alerts(const ConsoleFlags& f) {
     std::map<uint64_t, dds::AlertEvent> seen;
     msg::Alert buf;
     const auto start = Clock::now();
-    Clock::time_point matched_at{};
-    int rejected = 0;
+    Clock::time_point matched_at{}, last_news{};
+    int rejected = 0, matched = 0;
     while (g_stop == 0) {
       node.wait(50ms);
       dds::drain(r, buf, [&](const msg::Alert& m) {
+        last_news = Clock::now();
         dds::AlertEvent e;
         if (!dds::from_msg(m, kMaxJoints, e).empty()) {
           ++rejected;
@@ -71,10 +72,20 @@ int show_alerts(const ConsoleFlags& f) {
         seen[e.alert.id] = e;
       });
       const auto now = Clock::now();
-      if (dds::Node::matched(r) > 0 && matched_at == Clock::time_point{}) matched_at = now;
+      const int m = dds::Node::matched(r);
+      if (m != matched) {
+        matched = m;
+        last_news = now;
+        if (matched_at == Clock::time_point{}) matched_at = now;
+      }
       if (f.follow) continue;
-      // Without --follow: the history that arrives within a moment of matching, then exit.
-      if (matched_at != Clock::time_point{} && now - matched_at > 500ms) break;
+      // Without --follow: the history the publishers hold, then exit. Done when every
+      // publisher of a whole system has matched and nothing new came for 0.5 s; with fewer
+      // (one of them is gone), after 2 s of quiet.
+      if (matched_at != Clock::time_point{}) {
+        const auto quiet = now - last_news;
+        if ((matched >= dds::writers::kAlert && quiet > 500ms) || quiet > 2s) break;
+      }
       if (now - start > std::chrono::duration<double>(f.wait_s)) break;
     }
     if (!f.follow) {

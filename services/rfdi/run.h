@@ -14,7 +14,7 @@ namespace rfdi {
 struct RunFlags {
   ConfigFlags config;
   std::string report, trace, run_dir, bin_dir;
-  double linger_s = 1.0;
+  double linger_s = 2.0;
 };
 
 // Exit status: 0 success, 1 a service failed or the run was interrupted, 2 bad input.

@@ -32,7 +32,7 @@ class SupervisorService : public Service {
   SupervisorService(const SystemParams& p, std::shared_ptr<spdlog::logger> log)
       : p_(p),
         log_(std::move(log)),
-        node_("rfdi-supervisor", p.dds_domain, p.dds_profile_file, estimator_poll(p)),
+        node_("rfdi-supervisor", p.dds_domain, p.dds_profile_file, estimator_dispatch(p)),
         model_(make_estimator_model(p)),
         supervisor_(*model_, p.supervisor),
         n_(model_->dof()),
@@ -59,7 +59,7 @@ class SupervisorService : public Service {
 
   int run() override {
     node_.enable();
-    while (!node_.stopped()) {
+    node_.run([&] {
       drain_inputs();
       process();
       const auto now = Clock::now();
@@ -79,8 +79,8 @@ class SupervisorService : public Service {
       health_.tick(now);
       const auto wait = std::min<std::chrono::nanoseconds>(health_.until_due(now), timeout_ / 4);
       peers_.waiting_until(Clock::now() + std::max<std::chrono::nanoseconds>(wait, std::chrono::milliseconds(1)));
-      node_.wait(wait);
-    }
+      return wait;
+    });
     return 0;
   }
 
