@@ -90,7 +90,8 @@ class Node {
   void run(const std::function<std::chrono::nanoseconds()>& once);
 
   // For loops of their own (the plant): blocks until a reader has data, stop() was called, or
-  // `timeout` passed (at most the poll period). Not with Dispatch::kReceiveThread.
+  // `timeout` passed (at most the poll period). With Dispatch::kReceiveThread readers do not
+  // wake it: it sleeps until stop() or the timeout.
   void wait(std::chrono::nanoseconds timeout);
   // Thread-safe; wakes wait() and ends run().
   void stop();

@@ -1,6 +1,7 @@
 // rfdi-plant: the simulated arm (common/plant) on DDS. Publishes rfdi/plant/state and
 // rfdi/plant/truth every step and applies the controller's rfdi/control/torque.
-//   lockstep: state k, then wait for the torque answering k, then advance.
+//   lockstep: state k, then wait for the torque answering k, then advance (all in Fast DDS's
+//             receive thread, as the answer arrives).
 //   realtime: paced by CLOCK_MONOTONIC at 1/dt; a command that has not arrived by its step's
 //             deadline is a miss: the last torque is held, and after plant.command_miss_limit
 //             consecutive misses every joint is braked (latched; the arm stays braked). The loop
@@ -48,7 +49,8 @@ class PlantService : public Service {
   PlantService(const SystemParams& p, std::shared_ptr<spdlog::logger> log)
       : p_(p),
         log_(std::move(log)),
-        node_("rfdi-plant", p.dds_domain, p.dds_profile_file),
+        node_("rfdi-plant", p.dds_domain, p.dds_profile_file,
+              p.mode == "realtime" ? dds::Dispatch::wait_set() : dds::Dispatch::receive_thread()),
         plant_(make_plant_robot(p), p.plant),
         n_(static_cast<int>(p.plant.q0.size())),
         state_w_(node_.writer<msg::JointStatePubSubType>(dds::topic::kState, dds::profile::kStateWriter)),
@@ -74,7 +76,24 @@ class PlantService : public Service {
     health_.tick(Clock::now(), true);
     log_->info("running {} steps in {} mode (start-up took {:.2f} s of CPU)", p_.steps, p_.mode,
                cpu_seconds());
-    const bool completed = p_.mode == "realtime" ? run_realtime() : run_lockstep();
+    if (p_.mode != "realtime") {
+      run_lockstep();
+      return 0;
+    }
+    finish(run_realtime());
+    while (!node_.stopped()) {
+      node_.wait(health_.until_due(Clock::now()));
+      take_command(plant_.step_index(), true);  // late answers; unread ones would keep waking us
+      beat(Clock::now());
+    }
+    return 0;
+  }
+
+ private:
+  // The run is over (completed, or stopped early): the last heartbeat says so and carries the
+  // step statistics the recorder reports; the log says the same.
+  void finish(bool completed) {
+    finished_ = true;
     update_beat();
     health_.beat().state(completed ? msg::FINISHED : msg::SHUTTING_DOWN);
     health_.tick(Clock::now(), true);
@@ -88,15 +107,8 @@ class PlantService : public Service {
       log_->info("outbox: longest write {:.1f} ms, {} writes dropped (queue full)",
                  outbox_->longest_write_s() * 1e3, outbox_->dropped());
     }
-    while (!node_.stopped()) {
-      node_.wait(health_.until_due(Clock::now()));
-      take_command(plant_.step_index(), true);  // late answers; unread ones would keep waking us
-      beat(Clock::now());
-    }
-    return 0;
   }
 
- private:
   bool wait_for_peers() {
     const auto give_up = Clock::now() + 60s;
     std::string last_missing;
@@ -203,22 +215,26 @@ class PlantService : public Service {
     at_rest_logged_ = all_held;
   }
 
-  bool run_lockstep() {
-    while (plant_.step_index() < p_.steps) {
-      const int64_t k = plant_.step_index();
-      publish();
-      bool got = false;
-      while (!got) {
-        if (node_.stopped()) return false;
-        got = take_command(k, false);
-        if (got) break;
-        beat(Clock::now());
-        node_.wait(health_.until_due(Clock::now()));
+  // Lockstep, in Fast DDS's receive thread (Dispatch::kReceiveThread): the torque answering
+  // step k advances the arm at once and publishes state k + 1, without waking another thread.
+  void run_lockstep() {
+    publish();
+    node_.run([&] {
+      if (!finished_ && take_command(plant_.step_index(), false)) {
+        advance("command");
+        if (plant_.step_index() < p_.steps) {
+          publish();
+        } else {
+          finish(true);
+        }
+      } else if (finished_) {
+        take_command(plant_.step_index(), true);  // nothing more is expected; keep it drained
       }
-      advance("command");
-      beat(Clock::now());
-    }
-    return true;
+      const auto now = Clock::now();
+      beat(now);
+      return health_.until_due(now);
+    });
+    if (!finished_) finish(false);
   }
 
   bool run_realtime() {
@@ -298,6 +314,7 @@ class PlantService : public Service {
   bool published_once_ = false;
   Clock::time_point last_publish_{};
   uint64_t misses_ = 0, late_ = 0, overruns_ = 0, longest_miss_run_ = 0;
+  bool finished_ = false;
 };
 
 }  // namespace
