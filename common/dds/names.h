@@ -11,6 +11,7 @@ namespace topic {
 inline constexpr const char* kState = "rfdi/plant/state";
 inline constexpr const char* kTruth = "rfdi/plant/truth";
 inline constexpr const char* kInject = "rfdi/plant/inject";
+inline constexpr const char* kInjected = "rfdi/plant/injected";
 inline constexpr const char* kTorque = "rfdi/control/torque";
 inline constexpr const char* kResidual = "rfdi/detector/residual";
 inline constexpr const char* kDetection = "rfdi/detector/detection";

@@ -309,3 +309,66 @@ std::string from_msg(const msg::Alert& m, int n, AlertEvent& e) {
 }
 
 }  // namespace rfdi::dds
+
+namespace rfdi::dds {
+namespace {
+
+std::string fault_fields(unsigned type, double onset_s, double slope, double tau_max) {
+  if (type > msg::SATURATED_FAULT) return "fault type " + std::to_string(type) + " unknown";
+  std::string why = first(finite(onset_s, "onset_s"), finite(slope, "slope"), finite(tau_max, "tau_max"));
+  if (why.empty() && type == msg::SATURATED_FAULT && tau_max < 0) why = "tau_max is negative";
+  return why;
+}
+
+}  // namespace
+
+void to_msg(const FaultSpec& f, uint64_t id, const std::string& who, msg::FaultInjection& m) {
+  m.id(id);
+  m.joint(static_cast<uint16_t>(f.joint + 1));
+  m.type(static_cast<msg::FaultType>(f.type));
+  m.onset_s(f.onset_s);
+  m.slope(f.slope);
+  m.tau_max(f.tau_max);
+  m.who(who.substr(0, 63));
+}
+
+std::string from_msg(const msg::FaultInjection& m, int n, FaultSpec& f) {
+  std::string why = first(joint_in(m.joint(), n, false, f.joint),
+                          fault_fields(m.type(), m.onset_s(), m.slope(), m.tau_max()));
+  if (!why.empty()) return why;
+  f.type = static_cast<FaultType>(m.type());
+  f.onset_s = m.onset_s();
+  f.slope = m.slope();
+  f.tau_max = m.tau_max();
+  return "";
+}
+
+void to_msg(const InjectionOutcome& o, msg::InjectionResult& m) {
+  m.id(o.id);
+  m.applied(o.applied);
+  m.joint(static_cast<uint16_t>(o.fault.joint + 1));
+  m.type(static_cast<msg::FaultType>(o.fault.type));
+  m.onset_s(o.fault.onset_s);
+  m.onset_step(o.onset_step);
+  m.slope(o.fault.slope);
+  m.tau_max(o.fault.tau_max);
+  m.reason(o.reason.substr(0, 127));
+}
+
+std::string from_msg(const msg::InjectionResult& m, int n, InjectionOutcome& o) {
+  o.id = m.id();
+  o.applied = m.applied();
+  o.reason = m.reason().to_string();
+  if (!o.applied) return "";  // a refusal names what was wrong; its fields need not be valid
+  std::string why = first(joint_in(m.joint(), n, false, o.fault.joint),
+                          fault_fields(m.type(), m.onset_s(), m.slope(), m.tau_max()), step(m.onset_step()));
+  if (!why.empty()) return why;
+  o.fault.type = static_cast<FaultType>(m.type());
+  o.fault.onset_s = m.onset_s();
+  o.fault.slope = m.slope();
+  o.fault.tau_max = m.tau_max();
+  o.onset_step = m.onset_step();
+  return "";
+}
+
+}  // namespace rfdi::dds

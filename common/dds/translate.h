@@ -10,6 +10,7 @@
 #include "common/control/accommodation.h"
 #include "common/fdi/detector.h"
 #include "common/fdi/identifier.h"
+#include "common/plant/fault.h"
 #include "common/supervise/supervisor.h"
 #include "common/util/samples.h"
 #include "idl/rfdi.h"
@@ -23,6 +24,21 @@ void to_msg(const JointSample& s, msg::JointState& m);
 // rfdi/plant/truth
 void to_msg(const PlantTruth& s, msg::PlantTruth& m);
 [[nodiscard]] std::string from_msg(const msg::PlantTruth& m, int n, PlantTruth& s);
+
+// rfdi/plant/inject (joint checked against 1..n; finite values; tau_max >= 0)
+void to_msg(const FaultSpec& f, uint64_t id, const std::string& who, msg::FaultInjection& m);
+[[nodiscard]] std::string from_msg(const msg::FaultInjection& m, int n, FaultSpec& f);
+
+// rfdi/plant/injected
+struct InjectionOutcome {
+  uint64_t id = 0;
+  bool applied = false;
+  FaultSpec fault;         // as applied: onset_s is when it applies
+  int64_t onset_step = 0;
+  std::string reason;      // why it was refused
+};
+void to_msg(const InjectionOutcome& o, msg::InjectionResult& m);
+[[nodiscard]] std::string from_msg(const msg::InjectionResult& m, int n, InjectionOutcome& o);
 
 // rfdi/control/torque: the command, the reference position it tracked, and the accommodation in
 // force when it was computed.

@@ -41,6 +41,12 @@ Plant::Plant(std::unique_ptr<RobotModel> truth, PlantParams params)
     need(p_.sensors.noise_std, "sensor noise");
   }
   if (p_.dt <= 0 || p_.substeps < 1) throw std::invalid_argument("plant: dt and substeps > 0");
+  if (p_.faults.size() > kMaxFaults) {
+    throw std::invalid_argument("plant: more than " + std::to_string(kMaxFaults) + " faults");
+  }
+  // Room for injections: joint_fault_ points into this vector, which must never reallocate.
+  p_.faults.reserve(kMaxFaults);
+  onset_step_.reserve(kMaxFaults);
   for (const auto& f : p_.faults) {
     if (f.joint < 0 || f.joint >= n_) throw std::invalid_argument("plant: fault joint out of range");
     onset_step_.push_back(std::llround(f.onset_s / p_.dt));
@@ -130,6 +136,30 @@ void Plant::hold_joint(int i) {
   dq_ -= dq_[i] / col[i] * col;
   dq_[i] = 0.0;
   held_[i] = true;
+}
+
+const FaultSpec& Plant::inject(FaultSpec f) {
+  if (f.joint < 0 || f.joint >= n_) {
+    throw std::invalid_argument("joint " + std::to_string(f.joint + 1) + " is out of range 1.." +
+                                std::to_string(n_));
+  }
+  if (!std::isfinite(f.onset_s) || !std::isfinite(f.slope) || !std::isfinite(f.tau_max)) {
+    throw std::invalid_argument("a non-finite onset, slope or tau_max");
+  }
+  if (f.type == FaultType::kSaturated && f.tau_max < 0) {
+    throw std::invalid_argument("a negative tau_max");
+  }
+  if (p_.faults.size() >= kMaxFaults) {
+    throw std::invalid_argument("the plant already has " + std::to_string(kMaxFaults) + " faults");
+  }
+  int64_t onset = std::llround(f.onset_s / p_.dt);
+  if (onset < k_) {  // passed: from the next step simulated
+    onset = k_;
+    f.onset_s = static_cast<double>(onset) * p_.dt;
+  }
+  p_.faults.push_back(f);
+  onset_step_.push_back(onset);
+  return p_.faults.back();
 }
 
 void Plant::update_holds(bool after_substep) {

@@ -71,6 +71,14 @@ class Plant {
   // Applies `cmd` over [k, k+1] and advances to step k+1. Called every step, no allocation.
   void step(const TorqueCommand& cmd);
 
+  // Adds a fault while running (rfdi/plant/inject): it applies from its onset step, or from the
+  // current step k (the next one simulated) if that onset has passed; the fault kept, with its
+  // onset_s set to the step it applies from, is returned. Exactly as if it had been configured
+  // with that onset. Throws std::invalid_argument on a joint out of range, a non-finite or
+  // negative parameter, or more than kMaxFaults faults in all.
+  const FaultSpec& inject(FaultSpec f);
+  static constexpr size_t kMaxFaults = 64;
+
  private:
   struct Deriv {
     Vec dq, ddq, zeta, brake;

@@ -33,7 +33,7 @@ Json make_report(const SystemParams& p, const std::string& mode, int64_t steps,
   r["steps"] = steps;
 
   Json faults = Json::array();
-  for (const auto& f : p.plant.faults) {
+  for (const auto& f : eval.faults()) {
     faults.push_back({{"joint", f.joint + 1},
                       {"type", fault_type_name(f.type)},
                       {"onset_s", f.onset_s},

@@ -6,7 +6,11 @@
 namespace rfdi {
 
 Evaluator::Evaluator(const SystemParams& p)
-    : p_(p), n_(p.plant.q0.size()), ident_of_joint_(n_, -1), sum_track2_(Vec::Zero(n_)) {}
+    : p_(p),
+      n_(p.plant.q0.size()),
+      faults_(p.plant.faults),
+      ident_of_joint_(n_, -1),
+      sum_track2_(Vec::Zero(n_)) {}
 
 void Evaluator::add(const JointSample& s, const PlantTruth& truth, const Reference& ref,
                     const DetectorResult& det, const Signature& sig,
@@ -17,7 +21,7 @@ void Evaluator::add(const JointSample& s, const PlantTruth& truth, const Referen
     if (!det.new_detection[i]) continue;
     // The latest onset on this joint at or before the detection.
     double onset = -1;
-    for (const auto& f : p_.plant.faults) {
+    for (const auto& f : faults_) {
       if (f.joint == i && f.onset_s <= s.t + 1e-12) onset = std::max(onset, f.onset_s);
     }
     DetectionRecord d;
@@ -32,7 +36,7 @@ void Evaluator::add(const JointSample& s, const PlantTruth& truth, const Referen
     r.joint = i;
     r.from = s.t + 1.0;
     r.to = p_.duration_s;
-    for (const auto& f : p_.plant.faults) {
+    for (const auto& f : faults_) {
       if (f.onset_s > r.from) r.to = std::min(r.to, f.onset_s);
     }
     ident_of_joint_[i] = static_cast<int>(ident_.size());

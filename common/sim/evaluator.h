@@ -43,6 +43,12 @@ class Evaluator {
  public:
   explicit Evaluator(const SystemParams& p);
 
+  // A fault injected while running (rfdi/plant/injected): scored from now on like a configured
+  // one. Call before the steps it affects are added.
+  void add_fault(const FaultSpec& f) { faults_.push_back(f); }
+  // The configured faults, then the injected ones.
+  [[nodiscard]] const std::vector<FaultSpec>& faults() const { return faults_; }
+
   // One step. `ref` is the controller's reference at this step. No allocation but on events.
   void add(const JointSample& s, const PlantTruth& truth, const Reference& ref,
            const DetectorResult& det, const Signature& sig,
@@ -56,6 +62,7 @@ class Evaluator {
  private:
   const SystemParams& p_;
   int n_;
+  std::vector<FaultSpec> faults_;
   std::vector<DetectionRecord> detections_;
   std::vector<IdentificationRecord> ident_;
   std::vector<int> ident_of_joint_;

@@ -11,6 +11,7 @@
 #include <sys/resource.h>
 
 #include <chrono>
+#include <set>
 #include <thread>
 
 #include "common/dds/health.h"
@@ -56,6 +57,8 @@ class PlantService : public Service {
         state_w_(node_.writer<msg::JointStatePubSubType>(dds::topic::kState, dds::profile::kStateWriter)),
         truth_w_(node_.writer<msg::PlantTruthPubSubType>(dds::topic::kTruth, dds::profile::kStreamWriter)),
         torque_r_(node_.reader<msg::TorqueCommandPubSubType>(dds::topic::kTorque, dds::profile::kStreamReader)),
+        inject_r_(node_.reader<msg::FaultInjectionPubSubType>(dds::topic::kInject, dds::profile::kEventReader)),
+        injected_w_(node_.writer<msg::InjectionResultPubSubType>(dds::topic::kInjected, dds::profile::kEventWriter)),
         health_(node_, dds::service::kPlant, p.heartbeat_period_s),
         peers_(node_),
         rejects_(*log_, dds::topic::kTorque) {
@@ -84,6 +87,7 @@ class PlantService : public Service {
     while (!node_.stopped()) {
       node_.wait(health_.until_due(Clock::now()));
       take_command(plant_.step_index(), true);  // late answers; unread ones would keep waking us
+      take_injections();
       beat(Clock::now());
     }
     return 0;
@@ -134,6 +138,48 @@ class PlantService : public Service {
       node_.wait(std::min<std::chrono::nanoseconds>(health_.until_due(now), 5ms));
     }
     return false;
+  }
+
+  // Applies the waiting injections (rfdi/plant/inject) from their onset, or from the step about
+  // to be simulated if that has passed, and answers each on rfdi/plant/injected.
+  void take_injections() {
+    dds::drain(inject_r_, inject_msg_, [&](const msg::FaultInjection& m) {
+      if (!injections_seen_.insert(m.id()).second) return;  // a repeat (transient-local replay)
+      dds::InjectionOutcome o;
+      o.id = m.id();
+      FaultSpec f;
+      std::string why = finished_ ? std::string("the run is over") : dds::from_msg(m, n_, f);
+      if (why.empty()) {
+        try {
+          o.fault = plant_.inject(f);
+          o.onset_step = std::llround(o.fault.onset_s / p_.dt);
+          o.applied = true;
+        } catch (const std::invalid_argument& e) {
+          why = e.what();
+        }
+      }
+      if (o.applied) {
+        log_->warn("fault injected by {}: joint {} {} from step {} (t = {:.3f} s){}",
+                   m.who().to_string(), o.fault.joint + 1, fault_type_name(o.fault.type),
+                   o.onset_step, o.fault.onset_s,
+                   o.fault.onset_s != m.onset_s()
+                       ? fmt::format(" (asked for t = {:.3f} s, already simulated)", m.onset_s())
+                       : std::string());
+      } else {
+        o.reason = why;
+        o.fault.joint = static_cast<int>(m.joint()) - 1;
+        o.fault.type = m.type() <= msg::SATURATED_FAULT ? static_cast<FaultType>(m.type())
+                                                        : FaultType::kFreeSwinging;
+        log_->warn("injection {} by {} refused: {}", m.id(), m.who().to_string(), why);
+      }
+      msg::InjectionResult r;
+      dds::to_msg(o, r);
+      if (outbox_ != nullptr) {
+        outbox_->post([w = injected_w_, r]() mutable { w->write(&r); });
+      } else {
+        injected_w_->write(&r);
+      }
+    });
   }
 
   void publish() {
@@ -221,6 +267,7 @@ class PlantService : public Service {
     publish();
     node_.run([&] {
       if (!finished_ && take_command(plant_.step_index(), false)) {
+        take_injections();
         advance("command");
         if (plant_.step_index() < p_.steps) {
           publish();
@@ -229,6 +276,7 @@ class PlantService : public Service {
         }
       } else if (finished_) {
         take_command(plant_.step_index(), true);  // nothing more is expected; keep it drained
+        take_injections();
       }
       const auto now = Clock::now();
       beat(now);
@@ -285,6 +333,7 @@ class PlantService : public Service {
         for (int i = 0; i < n_; ++i) cmd_.brake[i] = true;
       }
       cmd_.k = k;
+      take_injections();
       advance(got && !watchdog ? "command" : watchdog ? "watchdog" : "held command");
       beat(Clock::now());
     }
@@ -299,6 +348,10 @@ class PlantService : public Service {
   dds::fdds::DataWriter* state_w_;
   dds::fdds::DataWriter* truth_w_;
   dds::fdds::DataReader* torque_r_;
+  dds::fdds::DataReader* inject_r_;
+  dds::fdds::DataWriter* injected_w_;
+  msg::FaultInjection inject_msg_;
+  std::set<uint64_t> injections_seen_;
   dds::HealthWriter health_;
   dds::HealthMonitor peers_;
   RejectLog rejects_;

@@ -7,6 +7,7 @@
 // marked "complete": false in "timing".
 #include <algorithm>
 #include <map>
+#include <set>
 
 #include "common/dds/health.h"
 #include "common/dds/names.h"
@@ -62,12 +63,14 @@ class RecorderService : public Service {
         status_r_(lockstep_ ? node_.reader<msg::SupervisorStatusPubSubType>(dds::topic::kStatus, dds::profile::kStreamReader) : nullptr),
         diagnosis_r_(node_.reader<msg::FaultDiagnosisPubSubType>(dds::topic::kDiagnosis, dds::profile::kEventReader)),
         alert_r_(node_.reader<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventReader)),
+        injected_r_(node_.reader<msg::InjectionResultPubSubType>(dds::topic::kInjected, dds::profile::kEventReader)),
         health_(node_, dds::service::kRecorder, p.heartbeat_period_s),
         peers_(node_),
         rejects_{RejectLog(*log_, dds::topic::kState), RejectLog(*log_, dds::topic::kTruth),
                  RejectLog(*log_, dds::topic::kTorque), RejectLog(*log_, dds::topic::kResidual),
                  RejectLog(*log_, dds::topic::kSignature), RejectLog(*log_, dds::topic::kStatus),
-                 RejectLog(*log_, dds::topic::kDiagnosis), RejectLog(*log_, dds::topic::kAlert)} {
+                 RejectLog(*log_, dds::topic::kDiagnosis), RejectLog(*log_, dds::topic::kAlert),
+                 RejectLog(*log_, dds::topic::kInjected)} {
     if (!trace.empty()) trace_ = std::make_unique<TraceWriter>(trace, n_);
     for (int i = 0; i < n_; ++i) classes_[i] = FaultClass::kNone;
   }
@@ -124,7 +127,7 @@ class RecorderService : public Service {
   }
 
  private:
-  enum Topic { kState, kTruth, kTorque, kResidual, kSignature, kStatus, kDiagnosis, kAlert };
+  enum Topic { kState, kTruth, kTorque, kResidual, kSignature, kStatus, kDiagnosis, kAlert, kInjected };
 
   bool ready() const {
     return dds::Node::matched(state_r_) >= 1 && dds::Node::matched(truth_r_) >= 1 &&
@@ -161,6 +164,16 @@ class RecorderService : public Service {
   }
 
   void drain() {
+    // Injections first: a fault must be known before the steps it affects are scored.
+    dds::drain(injected_r_, injected_msg_, [&](const msg::InjectionResult& m) {
+      dds::InjectionOutcome o;
+      const std::string why = dds::from_msg(m, n_, o);
+      if (!why.empty()) return rejects_[kInjected].reject(m.onset_step(), why);
+      if (!o.applied || !injections_.insert(o.id).second) return;
+      eval_.add_fault(o.fault);
+      log_->info("fault injected on joint {}: {} from step {}", o.fault.joint + 1,
+                 fault_type_name(o.fault.type), o.onset_step);
+    });
     take(state_r_, kState, state_msg_, sample_tmp_,
          [&](const msg::JointState& m, JointSample& x) { return dds::from_msg(m, n_, x); },
          [&](Step& s, const JointSample& x) {
@@ -365,9 +378,10 @@ class RecorderService : public Service {
   fdds::DataReader* status_r_;
   fdds::DataReader* diagnosis_r_;
   fdds::DataReader* alert_r_;
+  fdds::DataReader* injected_r_;
   dds::HealthWriter health_;
   dds::HealthMonitor peers_;
-  std::array<RejectLog, 8> rejects_;
+  std::array<RejectLog, 9> rejects_;
   [[nodiscard]] uint64_t rejected() const {
     uint64_t n = 0;
     for (const auto& r : rejects_) n += r.count();
@@ -382,6 +396,8 @@ class RecorderService : public Service {
   msg::SupervisorStatus status_msg_;
   msg::FaultDiagnosis diagnosis_msg_;
   msg::Alert alert_msg_;
+  msg::InjectionResult injected_msg_;
+  std::set<uint64_t> injections_;
   JointSample sample_tmp_;
   PlantTruth truth_tmp_;
   dds::TorqueStep torque_tmp_;

@@ -3,11 +3,14 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <pwd.h>
+
 #include <chrono>
 #include <cstdio>
 #include <map>
-#include <pwd.h>
+#include <random>
 
+#include "common/config/config.h"
 #include "common/dds/names.h"
 #include "common/dds/node.h"
 #include "common/dds/translate.h"
@@ -101,6 +104,77 @@ int show_alerts(const ConsoleFlags& f) {
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rfdi alerts: %s\n", e.what());
+    return 1;
+  }
+}
+
+namespace {
+
+std::string user_or(const std::string& who) {
+  if (!who.empty()) return who;
+  const passwd* pw = getpwuid(getuid());
+  return pw != nullptr ? pw->pw_name : "operator";
+}
+
+}  // namespace
+
+int inject_fault(const ConsoleFlags& f) {
+  FaultSpec fault;
+  try {
+    // The spec's defaults (slope, tau_max) and its checks are the configuration's own.
+    ConfigBuilder b;
+    for (const auto& c : f.configs) b.add_file(c);
+    b.add_fault(f.fault);
+    const SystemParams p = b.build();
+    fault = p.plant.faults.at(0);
+    if (f.fault.find("onset") == std::string::npos) fault.onset_s = 0;  // now: the next step
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rfdi inject: %s\n", e.what());
+    return 2;
+  }
+  try {
+    dds::Node node("rfdi-inject", f.domain, profile_or_default(f.profile));
+    auto* w = node.writer<msg::FaultInjectionPubSubType>(dds::topic::kInject, dds::profile::kEventWriter);
+    auto* r = node.reader<msg::InjectionResultPubSubType>(dds::topic::kInjected, dds::profile::kEventReader);
+    node.enable();
+    const std::string who = user_or(f.who);
+    const uint64_t id = std::random_device{}() | (static_cast<uint64_t>(std::random_device{}()) << 32);
+    msg::FaultInjection m;
+    dds::to_msg(fault, id, who, m);
+    msg::InjectionResult buf;
+    bool sent = false;
+    const auto start = Clock::now();
+    while (Clock::now() - start < std::chrono::duration<double>(f.wait_s + 2.0)) {
+      node.wait(50ms);
+      int status = -1;
+      dds::drain(r, buf, [&](const msg::InjectionResult& res) {
+        if (res.id() != id) return;
+        dds::InjectionOutcome o;
+        const std::string why = dds::from_msg(res, kMaxJoints, o);
+        if (!why.empty()) {
+          std::fprintf(stderr, "rfdi inject: a malformed answer from the plant: %s\n", why.c_str());
+          status = 1;
+        } else if (o.applied) {
+          std::printf("fault injected: joint %d %s from step %lld (t = %.3f s)\n", o.fault.joint + 1,
+                      std::string(fault_type_name(o.fault.type)).c_str(),
+                      static_cast<long long>(o.onset_step), o.fault.onset_s);
+          status = 0;
+        } else {
+          std::fprintf(stderr, "rfdi inject: the plant refused it: %s\n", o.reason.c_str());
+          status = 1;
+        }
+      });
+      if (status >= 0) return status;
+      if (!sent && dds::Node::matched(w) > 0) {
+        w->write(&m);
+        sent = true;
+      }
+    }
+    std::fprintf(stderr, "rfdi inject: %s\n",
+                 sent ? "no answer from the plant" : "no plant on this domain");
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rfdi inject: %s\n", e.what());
     return 1;
   }
 }

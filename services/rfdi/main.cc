@@ -103,7 +103,9 @@ int main(int argc, char** argv) {
   rfdi::ConsoleFlags cf;
   auto* alerts = app.add_subcommand("alerts", "Show the supervisor's alerts (also those raised before)");
   auto* ack = app.add_subcommand("ack", "Acknowledge an alert and wait for the supervisor to confirm");
-  for (auto* c : {alerts, ack}) {
+  auto* inject = app.add_subcommand(
+      "inject", "Have the running plant apply a fault now (or at its onset) and print its answer");
+  for (auto* c : {alerts, ack, inject}) {
     c->add_option("--domain", cf.domain, "DDS domain id")->check(CLI::Range(0, 232));
     c->add_option("--profile", cf.profile, "Fast DDS XML profile file (default deploy/dds/local.xml)")
         ->check(CLI::ExistingFile);
@@ -112,6 +114,14 @@ int main(int argc, char** argv) {
   alerts->add_flag("--follow,-f", cf.follow, "Keep printing alerts and updates until Ctrl-C");
   ack->add_option("id", cf.id, "Alert id")->required()->check(CLI::PositiveNumber);
   ack->add_option("--who", cf.who, "Who acknowledges (default: the user name)");
+  inject->add_option("--fault", cf.fault,
+                     "joint=N,type=free_swinging|locked|ramp|saturated[,onset=S][,slope=X][,tau_max=X] "
+                     "(no onset: from the next step)")
+      ->required();
+  inject->add_option("--config", cf.configs,
+                     "Configuration whose fault_defaults fill slope and tau_max (repeatable)")
+      ->check(CLI::ExistingFile);
+  inject->add_option("--who", cf.who, "Who injects (default: the user name)");
 
   std::vector<std::string> summary_reports;
   auto* summary = app.add_subcommand("summary", "Print a table of detection and identification results");
@@ -128,6 +138,7 @@ int main(int argc, char** argv) {
   if (run->parsed()) return rfdi::run_system(rf);
   if (alerts->parsed()) return rfdi::show_alerts(cf);
   if (ack->parsed()) return rfdi::acknowledge_alert(cf);
+  if (inject->parsed()) return rfdi::inject_fault(cf);
   if (summary->parsed()) return rfdi::print_summary(summary_reports);
   return 2;
 }

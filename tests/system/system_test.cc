@@ -447,6 +447,79 @@ TEST_F(System, AlertsShownToALateConsoleAndAcknowledged) {
   }
 }
 
+// --- faults injected into a running system ------------------------------------------------------
+
+TEST_F(System, InjectedFaultIsDetectedClassifiedAndScored) {
+  const pid_t run = start_run({"--mode", "realtime", "--duration", "8", "--config",
+                               "deploy/scenarios/fault_free.pbtxt"},
+                              dir_ + "/run.json");
+  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 8000 steps", 60s)) << slurp(dir_ + "/run.out");
+  std::this_thread::sleep_for(2s);
+  const std::string d = std::to_string(domain_);
+  // Refused before anything is sent: the arm has two joints.
+  EXPECT_EQ(wait_for(helper({rfdi_bin(), "inject", "--fault", "joint=3,type=free_swinging", "--domain", d},
+                            dir_ + "/inject_bad.out"),
+                     30s),
+            2);
+  EXPECT_NE(slurp(dir_ + "/inject_bad.out").find("joint"), std::string::npos) << slurp(dir_ + "/inject_bad.out");
+  ASSERT_EQ(wait_for(helper({rfdi_bin(), "inject", "--fault", "joint=2,type=free_swinging", "--domain", d,
+                             "--who", "tester"},
+                            dir_ + "/inject.out"),
+                     30s),
+            0)
+      << slurp(dir_ + "/inject.out");
+  const std::string answer = slurp(dir_ + "/inject.out");
+  const auto at = answer.find("fault injected: joint 2 free_swinging from step ");
+  ASSERT_NE(at, std::string::npos) << answer;
+  const int64_t onset_step = std::stoll(answer.substr(at + 48));
+  EXPECT_GT(onset_step, 2000);
+  EXPECT_LT(onset_step, 8000);
+  ASSERT_EQ(wait_for(run, 60s), 0) << slurp(dir_ + "/run.out");
+  EXPECT_TRUE(wait_for_log(dir_ + "/plant.log", "fault injected by tester: joint 2", 1s));
+
+  // The recorder scored it as a configured fault: listed, detected (no false alarm), classified.
+  const Json r = Json::parse(slurp(dir_ + "/run.json"));
+  ASSERT_EQ(r["faults"].size(), 1u) << r["faults"].dump();
+  EXPECT_EQ(r["faults"][0]["joint"], 2);
+  EXPECT_EQ(r["faults"][0]["type"], "free_swinging");
+  EXPECT_NEAR(r["faults"][0]["onset_s"].get<double>(), onset_step * 0.001, 1e-9);
+  EXPECT_TRUE(r["false_alarms"].empty()) << r["false_alarms"].dump();
+  ASSERT_EQ(r["detections"].size(), 1u) << r["detections"].dump();
+  EXPECT_EQ(r["detections"][0]["joint"], 2);
+  EXPECT_GT(r["detections"][0]["delay_ms"].get<double>(), 0.0);
+  EXPECT_LT(r["detections"][0]["delay_ms"].get<double>(), 200.0);
+  bool classified = false;
+  for (const auto& a : r["alerts"]) {
+    classified |= a["text"].get<std::string>().rfind("joint 2: free_swinging", 0) == 0;
+  }
+  EXPECT_TRUE(classified) << r["alerts"].dump(1);
+}
+
+// An injection with an onset still ahead is exactly a configured fault: the lockstep report
+// equals rfdi sim's with that fault on the command line.
+TEST_F(System, InjectedFaultInLockstepEqualsTheConfiguredOne) {
+  const std::vector<std::string> base = {"--config", "deploy/scenarios/fault_free.pbtxt", "--duration", "12"};
+  const std::string fault = "joint=1,type=ramp,onset=9,slope=0.3";
+  const pid_t run = start_run(base, dir_ + "/run.json");
+  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 12000 steps", 60s)) << slurp(dir_ + "/run.out");
+  ASSERT_EQ(wait_for(helper({rfdi_bin(), "inject", "--fault", fault, "--domain", std::to_string(domain_)},
+                            dir_ + "/inject.out"),
+                     30s),
+            0)
+      << slurp(dir_ + "/inject.out");
+  EXPECT_NE(slurp(dir_ + "/inject.out").find("fault injected: joint 1 ramp from step 9000 "),
+            std::string::npos)
+      << slurp(dir_ + "/inject.out") << " (the plant had passed step 9000 before the injection came?)";
+  ASSERT_EQ(wait_for(run, 300s), 0) << slurp(dir_ + "/run.out");
+  std::vector<std::string> with_fault = base;
+  with_fault.insert(with_fault.end(), {"--fault", fault});
+  ASSERT_EQ(sim(with_fault, dir_ + "/sim.json"), 0);
+  const Json a = without_run_fields(Json::parse(slurp(dir_ + "/run.json")));
+  const Json b = without_run_fields(Json::parse(slurp(dir_ + "/sim.json")));
+  EXPECT_EQ(a, b) << first_difference(a, b);
+  EXPECT_FALSE(b["detections"].empty()) << "the ramp was never detected: the comparison shows little";
+}
+
 // --- bad configuration ------------------------------------------------------------------------
 
 TEST_F(System, BadConfigurationIsRejectedBeforeAnythingStarts) {

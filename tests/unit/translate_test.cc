@@ -144,5 +144,56 @@ TEST(Translate, TorqueCommandCarriesTheAccommodationInForce) {
   EXPECT_EQ(from_msg(m, 2, back), "brake: 1 values, expected 2");
 }
 
+TEST(Translate, FaultInjectionIsCheckedAndAnswered) {
+  FaultSpec f;
+  f.joint = 1;
+  f.type = FaultType::kSaturated;
+  f.onset_s = 2.5;
+  f.tau_max = 0.66;
+  msg::FaultInjection m;
+  to_msg(f, 42, "tester", m);
+  EXPECT_EQ(m.joint(), 2);
+  FaultSpec back;
+  ASSERT_EQ(from_msg(m, 2, back), "");
+  EXPECT_EQ(back.joint, 1);
+  EXPECT_EQ(back.type, FaultType::kSaturated);
+  EXPECT_EQ(back.onset_s, 2.5);
+  EXPECT_EQ(back.tau_max, 0.66);
+  EXPECT_EQ(from_msg(m, 1, back), "joint 2 outside 1..1");
+  m.joint(2);
+  m.tau_max(-1);
+  EXPECT_EQ(from_msg(m, 2, back), "tau_max is negative");
+  m.tau_max(0.5);
+  m.onset_s(std::nan(""));
+  EXPECT_EQ(from_msg(m, 2, back), "onset_s is not finite");
+  m.onset_s(1);
+  m.type(static_cast<msg::FaultType>(9));
+  EXPECT_EQ(from_msg(m, 2, back), "fault type 9 unknown");
+
+  InjectionOutcome o;
+  o.id = 42;
+  o.applied = true;
+  o.fault = f;
+  o.onset_step = 2500;
+  msg::InjectionResult r;
+  to_msg(o, r);
+  InjectionOutcome o2;
+  ASSERT_EQ(from_msg(r, 2, o2), "");
+  EXPECT_EQ(o2.id, 42u);
+  EXPECT_TRUE(o2.applied);
+  EXPECT_EQ(o2.onset_step, 2500);
+  EXPECT_EQ(o2.fault.tau_max, 0.66);
+  r.onset_step(-3);
+  EXPECT_EQ(from_msg(r, 2, o2), "step -3 is negative");
+  // A refusal carries only its reason.
+  o.applied = false;
+  o.reason = "the run is over";
+  o.fault.joint = 6;
+  to_msg(o, r);
+  ASSERT_EQ(from_msg(r, 2, o2), "");
+  EXPECT_FALSE(o2.applied);
+  EXPECT_EQ(o2.reason, "the run is over");
+}
+
 }  // namespace
 }  // namespace rfdi::dds
