@@ -86,6 +86,7 @@ class Pinger : public eprosima::fastdds::dds::DataReaderListener {
   }
   void on_data_available(eprosima::fastdds::dds::DataReader* r) override {
     std::lock_guard<std::mutex> l(mu_);
+    if (closed_) return;
     rfdi::dds::drain(r, back_, [&](const rfdi::msg::JointState& s) {
       if (s.k() != cur_) return;
       if (cur_ >= 500) rtt_.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0_).count());
@@ -95,6 +96,12 @@ class Pinger : public eprosima::fastdds::dds::DataReaderListener {
         done = true;
       }
     });
+  }
+  // After this no callback touches the results (one may still be running when the listener is
+  // removed).
+  void close() {
+    std::lock_guard<std::mutex> l(mu_);
+    closed_ = true;
   }
   [[nodiscard]] int64_t sent() {
     std::lock_guard<std::mutex> l(mu_);
@@ -115,6 +122,7 @@ class Pinger : public eprosima::fastdds::dds::DataReaderListener {
   std::mutex mu_;
   rfdi::msg::JointState m_, back_;
   int64_t cur_ = -1;
+  bool closed_ = false;
   Clock::time_point t0_;
 };
 
@@ -173,6 +181,7 @@ int main(int argc, char** argv) {
         last = now;
       }
       in->set_listener(nullptr);
+      pinger.close();
     }
     for (int i = 0; i < (listener ? 0 : samples + 500); ++i) {  // the first 500 warm up
       m.k(i);

@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include "common/config/config.h"
+#include "common/plant/plant.h"
 
 namespace rfdi {
 namespace {
@@ -133,6 +134,9 @@ SystemParams ConfigBuilder::build() const {
   k.joints_finite("fault_defaults.ramp_slope", fdef.ramp_slope());
   k.joints_positive("fault_defaults.saturated_tau_max", fdef.saturated_tau_max());
   k.joints_nonneg("fault_defaults.onset_s", fdef.onset_s());
+  k.require(static_cast<size_t>(c.faults_size()) <= Plant::kMaxFaults, "faults",
+            "at most " + std::to_string(Plant::kMaxFaults) + " faults, got " +
+                std::to_string(c.faults_size()));
   for (int i = 0; i < c.faults_size(); ++i) {
     const auto& f = c.faults(i);
     const std::string p = "faults[" + std::to_string(i) + "]";

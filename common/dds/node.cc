@@ -133,6 +133,14 @@ int64_t steady_ns() {
 
 }  // namespace
 
+namespace {
+
+// Set on the thread running a Node's `once`: a sample that thread delivers to its own participant
+// (its heartbeat, to its own health reader) calls kick() back on it, with once_mu_ already held.
+thread_local bool t_in_once = false;
+
+}  // namespace
+
 void Node::run(const std::function<std::chrono::nanoseconds()>& once) {
   if (dispatch_.kind != Dispatch::kReceiveThread) {
     while (!stop_.load()) wait(once());
@@ -140,31 +148,60 @@ void Node::run(const std::function<std::chrono::nanoseconds()>& once) {
   }
   once_ = &once;
   for (auto* r : all_readers_) r->set_listener(&kick_, fdds::StatusMask::data_available());
+  // However run() ends (stop(), or an exception from `once`), no receive thread calls `once`
+  // afterwards: the listeners go, and a `once` still running finishes first.
+  struct Detach {
+    Node& n;
+    ~Detach() {
+      n.stop_.store(true);
+      for (auto* r : n.all_readers_) r->set_listener(nullptr);
+      std::lock_guard<std::mutex> l(n.once_mu_);
+      n.once_ = nullptr;
+    }
+  } detach{*this};
   while (!stop_.load()) {
-    kick();
-    const int64_t until = due_ns_.load();
+    const bool ran = kick();
+    if (failed_.load()) std::rethrow_exception(failure_);
+    const int64_t now = steady_ns();
+    // Not run here (another thread is in it): that thread will move due_ns_; do not spin on a
+    // due time it has not updated yet.
+    const int64_t until = ran ? due_ns_.load() : std::max(due_ns_.load(), now + 1000000);
     sleeping_until_ns_.store(until);
     guard_.set_trigger_value(false);
     // A receive thread that moved due_ns_ earlier since it was read triggers the guard.
-    if (due_ns_.load() < until || stop_.load()) continue;
+    if (due_ns_.load() < until && ran) continue;
+    if (stop_.load()) break;
     wait(std::chrono::nanoseconds(std::max<int64_t>(0, until - steady_ns())));
   }
-  for (auto* r : all_readers_) r->set_listener(nullptr);
-  std::lock_guard<std::mutex> l(once_mu_);  // a once() still running finishes first
-  once_ = nullptr;
+  if (failed_.load()) std::rethrow_exception(failure_);
 }
 
-void Node::kick() {
+bool Node::kick() {
   pending_.store(true);
+  if (t_in_once) return false;  // this thread's own `once` runs again before it returns
+  bool ran = false;
   while (pending_.load()) {
     std::unique_lock<std::mutex> l(once_mu_, std::try_to_lock);
-    if (!l.owns_lock()) return;  // the thread that holds it sees pending_ after unlocking
+    if (!l.owns_lock()) return ran;  // the thread that holds it sees pending_ after unlocking
     pending_.store(false);
-    if (stop_.load() || once_ == nullptr) return;
-    const int64_t due = steady_ns() + (*once_)().count();
-    due_ns_.store(due);
-    if (due < sleeping_until_ns_.load()) guard_.set_trigger_value(true);
+    if (stop_.load() || once_ == nullptr) return ran;
+    t_in_once = true;
+    try {
+      const int64_t due = steady_ns() + (*once_)().count();
+      due_ns_.store(due);
+      if (due < sleeping_until_ns_.load()) guard_.set_trigger_value(true);
+    } catch (...) {
+      // Handed to run()'s thread, which rethrows it (the service then exits 1, logged).
+      if (!failed_.load()) {  // the first one; writers hold once_mu_, so one at a time
+        failure_ = std::current_exception();
+        failed_.store(true);
+      }
+      stop();
+    }
+    t_in_once = false;
+    ran = true;
   }
+  return ran;
 }
 
 void Node::wait(std::chrono::nanoseconds timeout) {

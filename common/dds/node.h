@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <exception>
 #include <functional>
 #include <map>
 #include <mutex>
@@ -120,7 +121,8 @@ class Node {
     Node& node_;
   };
   // Runs once_ unless another thread is running it; then makes that thread run it again.
-  void kick();
+  // True if it ran once_ here.
+  bool kick();
 
   fdds::Topic* create_topic(const std::string& name, const std::string& type);
   fdds::DataWriter* create_writer(fdds::Topic* topic, const std::string& profile);
@@ -144,6 +146,8 @@ class Node {
   std::atomic<bool> pending_{false};
   std::atomic<int64_t> due_ns_{0};
   std::atomic<int64_t> sleeping_until_ns_{0};
+  std::exception_ptr failure_;  // thrown by once_ in a receive thread; set before failed_
+  std::atomic<bool> failed_{false};
 };
 
 // Takes every sample waiting on `r`, calling on_sample(const T&) for each valid one.

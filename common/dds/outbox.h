@@ -2,9 +2,12 @@
 // a writer. A Fast DDS 2.9 writer can block for a second: a shared-memory port whose lock a
 // killed process still held makes every write to it wait out Fast DDS's 1 s lock timeout. The
 // plant's realtime loop posts here, so it keeps stepping, and braking, through that.
-// Bounded: when `capacity` writes are waiting, the oldest is dropped (and counted).
+// Bounded: when `capacity` writes are waiting, the oldest droppable one (a stream sample, a
+// heartbeat: the next supersedes it) is dropped and counted; an event (an answer someone waits
+// for) is never dropped.
 #pragma once
 
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -17,14 +20,14 @@ namespace rfdi::dds {
 class Outbox {
  public:
   explicit Outbox(size_t capacity);
-  // Writes what is still queued, then stops the thread.
+  // Writes what is still queued, for at most 2 s (a writer may be blocked), then stops the thread.
   ~Outbox();
   Outbox(const Outbox&) = delete;
   Outbox& operator=(const Outbox&) = delete;
 
   // Queues `write` (typically a DataWriter::write of a copied sample). Thread-safe, never blocks
   // on DDS.
-  void post(std::function<void()> write);
+  void post(std::function<void()> write, bool droppable = true);
   // Writes dropped because the queue was full.
   [[nodiscard]] uint64_t dropped() const;
   // The longest any write took, in seconds (a blocked writer shows here).
@@ -36,8 +39,13 @@ class Outbox {
   const size_t capacity_;
   mutable std::mutex mu_;
   std::condition_variable cv_;
-  std::deque<std::function<void()>> queue_;
+  struct Entry {
+    std::function<void()> write;
+    bool droppable;
+  };
+  std::deque<Entry> queue_;
   bool stop_ = false;
+  std::chrono::steady_clock::time_point give_up_{};  // set by the destructor
   uint64_t dropped_ = 0;
   double longest_s_ = 0;
   std::thread thread_;

@@ -146,6 +146,7 @@ const FaultSpec& Plant::inject(FaultSpec f) {
   if (!std::isfinite(f.onset_s) || !std::isfinite(f.slope) || !std::isfinite(f.tau_max)) {
     throw std::invalid_argument("a non-finite onset, slope or tau_max");
   }
+  if (std::abs(f.onset_s) > 1e9) throw std::invalid_argument("an onset beyond 1e9 s");
   if (f.type == FaultType::kSaturated && f.tau_max < 0) {
     throw std::invalid_argument("a negative tau_max");
   }

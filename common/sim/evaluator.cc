@@ -12,6 +12,13 @@ Evaluator::Evaluator(const SystemParams& p)
       ident_of_joint_(n_, -1),
       sum_track2_(Vec::Zero(n_)) {}
 
+void Evaluator::add_fault(const FaultSpec& f) {
+  faults_.push_back(f);
+  for (auto& r : ident_) {
+    if (f.onset_s > r.from) r.to = std::min(r.to, f.onset_s);
+  }
+}
+
 void Evaluator::add(const JointSample& s, const PlantTruth& truth, const Reference& ref,
                     const DetectorResult& det, const Signature& sig,
                     const std::vector<Response>& responses,

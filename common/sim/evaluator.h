@@ -44,8 +44,9 @@ class Evaluator {
   explicit Evaluator(const SystemParams& p);
 
   // A fault injected while running (rfdi/plant/injected): scored from now on like a configured
-  // one. Call before the steps it affects are added.
-  void add_fault(const FaultSpec& f) { faults_.push_back(f); }
+  // one (it also ends the identification windows open on its onset). Call before the steps it
+  // affects are added.
+  void add_fault(const FaultSpec& f);
   // The configured faults, then the injected ones.
   [[nodiscard]] const std::vector<FaultSpec>& faults() const { return faults_; }
 

@@ -119,6 +119,7 @@ class PlantService : public Service {
     while (!node_.stopped()) {
       const auto now = Clock::now();
       peers_.update(now);
+      take_injections();  // before the run: from their onset, or from step 0
       const bool mine = dds::Node::matched(state_w_) >= dds::readers::kState &&
                         dds::Node::matched(truth_w_) >= dds::readers::kTruth &&
                         dds::Node::matched(torque_r_) >= 1;
@@ -162,7 +163,7 @@ class PlantService : public Service {
         log_->warn("fault injected by {}: joint {} {} from step {} (t = {:.3f} s){}",
                    m.who().to_string(), o.fault.joint + 1, fault_type_name(o.fault.type),
                    o.onset_step, o.fault.onset_s,
-                   o.fault.onset_s != m.onset_s()
+                   o.fault.onset_s != m.onset_s() && m.onset_s() > 0
                        ? fmt::format(" (asked for t = {:.3f} s, already simulated)", m.onset_s())
                        : std::string());
       } else {
@@ -175,7 +176,7 @@ class PlantService : public Service {
       msg::InjectionResult r;
       dds::to_msg(o, r);
       if (outbox_ != nullptr) {
-        outbox_->post([w = injected_w_, r]() mutable { w->write(&r); });
+        outbox_->post([w = injected_w_, r]() mutable { w->write(&r); }, /*droppable=*/false);
       } else {
         injected_w_->write(&r);
       }
@@ -266,8 +267,8 @@ class PlantService : public Service {
   void run_lockstep() {
     publish();
     node_.run([&] {
+      take_injections();  // from the step about to be simulated at the latest
       if (!finished_ && take_command(plant_.step_index(), false)) {
-        take_injections();
         advance("command");
         if (plant_.step_index() < p_.steps) {
           publish();
@@ -276,7 +277,6 @@ class PlantService : public Service {
         }
       } else if (finished_) {
         take_command(plant_.step_index(), true);  // nothing more is expected; keep it drained
-        take_injections();
       }
       const auto now = Clock::now();
       beat(now);
@@ -312,6 +312,7 @@ class PlantService : public Service {
         if (now >= deadline) break;
         node_.wait(std::min<std::chrono::nanoseconds>(deadline - now, health_.until_due(now)));
         got = take_command(k, true);
+        take_injections();  // a reader left with data would keep waking the wait
         beat(Clock::now());
       }
       if (got) {

@@ -501,8 +501,10 @@ TEST_F(System, InjectedFaultInLockstepEqualsTheConfiguredOne) {
   const std::vector<std::string> base = {"--config", "deploy/scenarios/fault_free.pbtxt", "--duration", "12"};
   const std::string fault = "joint=1,type=ramp,onset=9,slope=0.3";
   const pid_t run = start_run(base, dir_ + "/run.json");
-  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 12000 steps", 60s)) << slurp(dir_ + "/run.out");
-  ASSERT_EQ(wait_for(helper({rfdi_bin(), "inject", "--fault", fault, "--domain", std::to_string(domain_)},
+  // Sent at once: it usually reaches the plant while it still waits for the other services, the
+  // path a busy start-up takes; one that comes later is applied from its onset all the same.
+  ASSERT_EQ(wait_for(helper({rfdi_bin(), "inject", "--fault", fault, "--domain", std::to_string(domain_),
+                             "--wait", "30"},
                             dir_ + "/inject.out"),
                      30s),
             0)
