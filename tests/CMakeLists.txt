@@ -16,6 +16,7 @@ rfdi_test(core_test SOURCES unit/classifier_test.cc unit/config_test.cc unit/eva
 rfdi_test(no_alloc_test SOURCES unit/no_alloc_test.cc LIBS rfdi_config rfdi_sim)
 rfdi_test(plant_test SOURCES unit/plant_test.cc LIBS rfdi_config rfdi_sim)
 rfdi_test(translate_test SOURCES unit/translate_test.cc LIBS rfdi_dds)
+rfdi_test(node_test SOURCES unit/node_test.cc LIBS rfdi_dds)
 rfdi_test(scenario_test SOURCES scenario/scenario_test.cc LIBS rfdi_config rfdi_sim rfdi_report)
 rfdi_test(cli_test SOURCES cli/cli_test.cc LIBS)
 add_dependencies(cli_test rfdi)
