@@ -2,8 +2,8 @@
 // rfdi/plant/truth every step and applies the controller's rfdi/control/torque.
 //   lockstep: state k, then wait for the torque answering k, then advance (all in Fast DDS's
 //             receive thread, as the answer arrives).
-//   realtime: paced by CLOCK_MONOTONIC at 1/dt; a command that has not arrived by its step's
-//             deadline is a miss: the last torque is held, and after plant.command_miss_limit
+//   realtime: paced by CLOCK_MONOTONIC at 1/dt; a command that has not arrived by the next
+//             step's tick is a miss: the last torque is held, and after plant.command_miss_limit
 //             consecutive misses every joint is braked (latched; the arm stays braked). The loop
 //             never writes to DDS itself: state, truth and heartbeats go out through an Outbox,
 //             so a writer that blocks (common/dds/outbox.h) cannot stop it stepping and braking.
@@ -51,7 +51,8 @@ class PlantService : public Service {
       : p_(p),
         log_(std::move(log)),
         node_("rfdi-plant", p.dds_domain, p.dds_profile_file,
-              p.mode == "realtime" ? dds::Dispatch::wait_set() : dds::Dispatch::receive_thread()),
+              p.mode == "realtime" ? dds::Dispatch::poll_every(std::chrono::milliseconds(1))
+                                   : dds::Dispatch::receive_thread()),
         plant_(make_plant_robot(p), p.plant),
         n_(static_cast<int>(p.plant.q0.size())),
         state_w_(node_.writer<msg::JointStatePubSubType>(dds::topic::kState, dds::profile::kStateWriter)),
@@ -287,7 +288,6 @@ class PlantService : public Service {
 
   bool run_realtime() {
     const auto dt = std::chrono::nanoseconds(static_cast<int64_t>(p_.dt * 1e9));
-    const auto margin = std::min<std::chrono::nanoseconds>(dt / 5, 200us);
     auto t0 = Clock::now() + 2ms;
     log_->info("realtime: step 0 at mono_ns {}",
                std::chrono::duration_cast<std::chrono::nanoseconds>(t0.time_since_epoch()).count());
@@ -305,16 +305,11 @@ class PlantService : public Service {
       }
       std::this_thread::sleep_until(t0 + k * dt);
       publish();
-      const auto deadline = t0 + (k + 1) * dt - margin;
-      bool got = take_command(k, true);
-      while (!got && !node_.stopped()) {
-        const auto now = Clock::now();
-        if (now >= deadline) break;
-        node_.wait(std::min<std::chrono::nanoseconds>(deadline - now, health_.until_due(now)));
-        got = take_command(k, true);
-        take_injections();  // a reader left with data would keep waking the wait
-        beat(Clock::now());
-      }
+      // The answer has until the next step's tick. The plant sleeps to it and then takes what
+      // came: one wake-up of this thread per step, none per command (the readers do not wake
+      // it: Dispatch::kPoll, and it never waits on them while running).
+      std::this_thread::sleep_until(t0 + (k + 1) * dt);
+      const bool got = take_command(k, true);
       if (got) {
         consecutive = 0;
         held_cmd_ = cmd_;
