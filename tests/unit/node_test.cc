@@ -54,7 +54,8 @@ TEST(NodeReceiveThread, EverySampleReachesTheWorkOneThreadAtATime) {
   constexpr int kSamples = 2000;
   std::atomic<int> inside{0}, overlaps{0}, calls{0};
   std::atomic<bool> returned{false}, called_after{false};
-  int64_t received = 0, last = -1;
+  std::atomic<int64_t> received{0};
+  int64_t last = -1;
   bool in_order = true;
   msg::JointState buf;
   std::thread runner([&] {
@@ -99,6 +100,11 @@ TEST(NodeReceiveThread, EverySampleReachesTheWorkOneThreadAtATime) {
     m.k(k);
     w->write(&m);
     if (k % 50 == 0) std::this_thread::sleep_for(1ms);  // both kinds of wake-up: bursts, single
+    // Never more than half the reader's history (1000) outstanding: a work function held up by
+    // a loaded machine must not lose samples to KEEP_LAST, which is not what is tested here.
+    while (k - received.load() > 500 && std::chrono::steady_clock::now() < give_up + 20s) {
+      std::this_thread::sleep_for(100us);
+    }
   }
   const auto until = std::chrono::steady_clock::now() + 20s;
   while (!returned && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(10ms);
@@ -109,7 +115,7 @@ TEST(NodeReceiveThread, EverySampleReachesTheWorkOneThreadAtATime) {
     w->write(&m);
   }
   std::this_thread::sleep_for(200ms);
-  EXPECT_EQ(received, kSamples);
+  EXPECT_EQ(received.load(), kSamples);
   EXPECT_TRUE(in_order);
   EXPECT_EQ(overlaps.load(), 0);
   EXPECT_FALSE(called_after.load());
