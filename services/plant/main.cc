@@ -103,11 +103,11 @@ class PlantService : public Service {
     health_.beat().state(completed ? msg::FINISHED : msg::SHUTTING_DOWN);
     health_.tick(Clock::now(), true);
     log_->info("{} {} steps; step period p50 {:.1f} us, p99 {:.1f} us, max {:.1f} us; {} missed "
-               "commands ({} of them answered late, at most {} in a row); {} overruns (schedule "
-               "moved); {} dropped inputs",
+               "commands ({} of them answered late, at most {} in a row, up to step {}); {} "
+               "overruns (schedule moved); {} dropped inputs",
                completed ? "finished" : "stopped after", plant_.step_index(),
                periods_.quantile(0.5), periods_.quantile(0.99), periods_.max(), misses_, late_,
-               longest_miss_run_, overruns_, rejects_.count());
+               longest_miss_run_, longest_miss_run_end_, overruns_, rejects_.count());
     if (outbox_ != nullptr) {
       log_->info("outbox: longest write {:.1f} ms, {} writes dropped (queue full)",
                  outbox_->longest_write_s() * 1e3, outbox_->dropped());
@@ -316,7 +316,10 @@ class PlantService : public Service {
       } else {
         ++misses_;
         ++consecutive;
-        longest_miss_run_ = std::max<uint64_t>(longest_miss_run_, static_cast<uint64_t>(consecutive));
+        if (static_cast<uint64_t>(consecutive) > longest_miss_run_) {
+          longest_miss_run_ = static_cast<uint64_t>(consecutive);
+          longest_miss_run_end_ = k;
+        }
         cmd_ = held_cmd_;  // the last torque, held
         if (consecutive >= p_.command_miss_limit && !watchdog) {
           watchdog = true;
@@ -363,6 +366,7 @@ class PlantService : public Service {
   bool published_once_ = false;
   Clock::time_point last_publish_{};
   uint64_t misses_ = 0, late_ = 0, overruns_ = 0, longest_miss_run_ = 0;
+  int64_t longest_miss_run_end_ = -1;
   bool finished_ = false;
 };
 

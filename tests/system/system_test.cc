@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -299,11 +300,27 @@ class KilledService : public System, public ::testing::WithParamInterface<const 
 
 TEST_P(KilledService, CriticalAlertAndTheArmStopsWithin100ms) {
   const std::string victim = GetParam();
-  const pid_t run = start_run({"--mode", "realtime", "--duration", "14", "--trace",
-                                    dir_ + "/trace.csv"},
-                                   dir_ + "/run.json");
-  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 14000 steps", 60s)) << slurp(dir_ + "/run.out");
-  std::this_thread::sleep_for(3s);
+  pid_t run = -1;
+  for (int attempt = 1;; ++attempt) {
+    run = start_run({"--mode", "realtime", "--duration", "14", "--trace", dir_ + "/trace.csv"},
+                    dir_ + "/run.json");
+    ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 14000 steps", 60s)) << slurp(dir_ + "/run.out");
+    std::this_thread::sleep_for(3s);
+    // The arm must be moving when the service dies. A stall of this VM longer than the plant's
+    // miss limit (20 ms; the machine alone stalls that long now and then, README "Measured")
+    // trips the plant's watchdog first, and such a run tests nothing: it is run once more, and
+    // the test says so. A second one fails below.
+    if (attempt > 1 || slurp(dir_ + "/plant.log").find("no torque command for") == std::string::npos) break;
+    std::printf("the plant's watchdog braked the arm before the kill (a stall of the machine): "
+                "running the scenario again; the first run's files are in %s/attempt1\n", dir_.c_str());
+    kill(run, SIGTERM);
+    ASSERT_GE(wait_for(run, 30s), 0);
+    const std::filesystem::path old = std::filesystem::path(dir_) / "attempt1";
+    std::filesystem::create_directory(old);
+    for (const auto& e : std::filesystem::directory_iterator(dir_)) {
+      if (e.is_regular_file()) std::filesystem::rename(e.path(), old / e.path().filename());
+    }
+  }
   const auto pids = services();
   ASSERT_TRUE(pids.count(victim));
   const int64_t t_kill = mono_ns();
