@@ -45,7 +45,9 @@ Node::Node(const std::string& name, int domain, const std::string& profile_file,
 }
 
 Node::~Node() {
-  for (auto* r : readers_) waitset_.detach_condition(r->get_statuscondition());
+  if (dispatch_.kind == Dispatch::kWaitSet) {
+    for (auto* r : readers_) waitset_.detach_condition(r->get_statuscondition());
+  }
   waitset_.detach_condition(guard_);
   if (participant_ != nullptr) {
     participant_->delete_contained_entities();
@@ -111,9 +113,8 @@ fdds::DataReader* Node::create_reader(fdds::Topic* topic, const std::string& pro
   if (dispatch_.kind == Dispatch::kWaitSet) {
     r->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
     waitset_.attach_condition(r->get_statuscondition());
-    readers_.push_back(r);
   }
-  all_readers_.push_back(r);
+  readers_.push_back(r);
   return r;
 }
 
@@ -147,14 +148,14 @@ void Node::run(const std::function<std::chrono::nanoseconds()>& once) {
     return;
   }
   once_ = &once;
-  for (auto* r : all_readers_) r->set_listener(&kick_, fdds::StatusMask::data_available());
+  for (auto* r : readers_) r->set_listener(&kick_, fdds::StatusMask::data_available());
   // However run() ends (stop(), or an exception from `once`), no receive thread calls `once`
   // afterwards: the listeners go, and a `once` still running finishes first.
   struct Detach {
     Node& n;
     ~Detach() {
       n.stop_.store(true);
-      for (auto* r : n.all_readers_) r->set_listener(nullptr);
+      for (auto* r : n.readers_) r->set_listener(nullptr);
       std::lock_guard<std::mutex> l(n.once_mu_);
       n.once_ = nullptr;
     }

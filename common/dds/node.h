@@ -132,8 +132,7 @@ class Node {
   fdds::Publisher* publisher_ = nullptr;
   fdds::Subscriber* subscriber_ = nullptr;
   std::map<std::string, fdds::Topic*> topics_;
-  std::vector<fdds::DataReader*> readers_;      // attached to the wait set
-  std::vector<fdds::DataReader*> all_readers_;
+  std::vector<fdds::DataReader*> readers_;  // with Dispatch::kWaitSet, attached to the wait set
   fdds::WaitSet waitset_;
   fdds::GuardCondition guard_;
   std::atomic<bool> stop_{false};

@@ -127,7 +127,7 @@ int inject_fault(const ConsoleFlags& f) {
     b.add_fault(f.fault);
     const SystemParams p = b.build();
     fault = p.plant.faults.at(0);
-    if (f.fault.find("onset") == std::string::npos) fault.onset_s = 0;  // now: the next step
+    if (!b.config().faults(0).has_onset_s()) fault.onset_s = 0;  // none given: the next step
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rfdi inject: %s\n", e.what());
     return 2;

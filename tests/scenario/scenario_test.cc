@@ -8,6 +8,7 @@
 #include "common/config/config.h"
 #include "common/report/report.h"
 #include "common/sim/simulation.h"
+#include "tests/common/paper_targets.h"
 
 namespace rfdi {
 namespace {
@@ -46,31 +47,10 @@ TEST_P(PaperScenario, MeetsDetectionIdentificationAndClassificationTargets) {
   const PaperCase c = GetParam();
   const SystemParams p = load(c.scenario);
   const Json r = run(p);
-  ASSERT_EQ(r["detections"].size(), 2u) << r["detections"].dump();
-  EXPECT_TRUE(r["false_alarms"].empty()) << r["false_alarms"].dump();
-  std::map<int, double> detected_at;
-  for (const auto& d : r["detections"]) {
-    detected_at[d["joint"]] = d["t_s"];
-    EXPECT_GE(d["delay_ms"].get<double>(), 0.0);
-  }
-  ASSERT_EQ(detected_at.size(), 2u);
-
-  ASSERT_EQ(r["identification"].size(), 2u);
-  for (const auto& w : r["identification"]) {
-    ASSERT_TRUE(w["relative_rms_error"].is_number()) << w.dump();
-    EXPECT_LE(w["relative_rms_error"].get<double>(), 0.05) << w.dump();
-  }
-
-  std::map<int, Json> first, last;
-  for (const auto& d : r["diagnoses"]) {
-    const int j = d["joint"];
-    if (!first.count(j)) first[j] = d;
-    last[j] = d;
-  }
+  std::map<int, Json> last;
+  test::expect_paper_targets(r, c.cls, &last);
+  if (HasFatalFailure()) return;
   for (int j = 1; j <= 2; ++j) {
-    ASSERT_TRUE(first.count(j)) << "joint " << j << " never diagnosed";
-    EXPECT_LE(first[j]["t_s"].get<double>() - detected_at[j], 1.0) << first[j].dump();
-    EXPECT_EQ(last[j]["class"], c.cls) << last[j].dump();
     const FaultSpec& f = p.plant.faults[j - 1];
     if (f.type == FaultType::kRamp) {
       EXPECT_NEAR(last[j]["params"]["slope_nm_per_s"].get<double>(), f.slope, 0.15 * f.slope);

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "services/rfdi/shm.h"
+#include "tests/common/paper_targets.h"
 
 namespace {
 
@@ -272,25 +273,7 @@ TEST_F(System, RealtimeFreeSwingingMeetsTheTargets) {
   EXPECT_EQ(r["mode"], "realtime");
   ASSERT_TRUE(r["timing"]["deadline_misses"].is_number()) << r["timing"].dump();
   ASSERT_TRUE(r["timing"]["step_period_us"]["p99"].is_number());
-  ASSERT_EQ(r["detections"].size(), 2u) << r["detections"].dump();
-  EXPECT_TRUE(r["false_alarms"].empty()) << r["false_alarms"].dump();
-  std::map<int, double> detected_at;
-  for (const auto& d : r["detections"]) detected_at[d["joint"]] = d["t_s"];
-  ASSERT_EQ(r["identification"].size(), 2u);
-  for (const auto& w : r["identification"]) {
-    ASSERT_TRUE(w["relative_rms_error"].is_number()) << w.dump();
-    EXPECT_LE(w["relative_rms_error"].get<double>(), 0.05) << w.dump();
-  }
-  std::map<int, Json> first, last;
-  for (const auto& d : r["diagnoses"]) {
-    if (!first.count(d["joint"])) first[d["joint"]] = d;
-    last[d["joint"]] = d;
-  }
-  for (int j = 1; j <= 2; ++j) {
-    ASSERT_TRUE(first.count(j)) << "joint " << j << " never diagnosed";
-    EXPECT_LE(first[j]["t_s"].get<double>() - detected_at[j], 1.0) << first[j].dump();
-    EXPECT_EQ(last[j]["class"], "free_swinging") << last[j].dump();
-  }
+  rfdi::test::expect_paper_targets(r, "free_swinging");
   std::printf("realtime: %s\n", r["timing"].dump().c_str());
 }
 

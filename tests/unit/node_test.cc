@@ -9,6 +9,7 @@
 #include <atomic>
 #include <chrono>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <thread>
 
@@ -42,14 +43,37 @@ std::string udp_profile() {
 
 int test_domain() { return 200 + static_cast<int>(getpid() % 30); }
 
+// A node whose work runs in the receive thread, reading `topic`, and a plain node writing it.
+struct Pair {
+  explicit Pair(const std::string& topic)
+      : profile(udp_profile()),
+        sub("rfdi-node-test-sub", test_domain(), profile, Dispatch::receive_thread()),
+        r(sub.reader<msg::JointStatePubSubType>(topic, profile::kStreamReader)),
+        pub("rfdi-node-test-pub", test_domain(), profile),
+        w(pub.writer<msg::JointStatePubSubType>(topic, profile::kStreamWriter)) {
+    sub.enable();
+    pub.enable();
+  }
+  ~Pair() { std::remove(profile.c_str()); }
+  // Waits up to 20 s for the reader to match, and for `ready` if given.
+  bool matched(const std::function<bool()>& ready = [] { return true; }) const {
+    const auto give_up = std::chrono::steady_clock::now() + 20s;
+    while ((Node::matched(w) < 1 || !ready()) && std::chrono::steady_clock::now() < give_up) {
+      std::this_thread::sleep_for(10ms);
+    }
+    return Node::matched(w) == 1 && ready();
+  }
+
+  std::string profile;
+  Node sub;
+  fdds::DataReader* r;
+  Node pub;
+  fdds::DataWriter* w;
+};
+
 TEST(NodeReceiveThread, EverySampleReachesTheWorkOneThreadAtATime) {
-  const std::string profile = udp_profile();
-  Node sub("rfdi-node-test-sub", test_domain(), profile, Dispatch::receive_thread());
-  auto* r = sub.reader<msg::JointStatePubSubType>("test/node", profile::kStreamReader);
-  Node pub("rfdi-node-test-pub", test_domain(), profile);
-  auto* w = pub.writer<msg::JointStatePubSubType>("test/node", profile::kStreamWriter);
-  sub.enable();
-  pub.enable();
+  Pair p("test/node");
+  Node& sub = p.sub;
 
   constexpr int kSamples = 2000;
   std::atomic<int> inside{0}, overlaps{0}, calls{0};
@@ -63,7 +87,7 @@ TEST(NodeReceiveThread, EverySampleReachesTheWorkOneThreadAtATime) {
       if (returned) called_after = true;
       if (inside.fetch_add(1) != 0) ++overlaps;
       ++calls;
-      drain(r, buf, [&](const msg::JointState& m) {
+      drain(p.r, buf, [&](const msg::JointState& m) {
         in_order &= m.k() == last + 1;
         last = m.k();
         ++received;
@@ -86,19 +110,15 @@ TEST(NodeReceiveThread, EverySampleReachesTheWorkOneThreadAtATime) {
   } join{sub, runner};
   // The first call of the work comes after run() has set the listeners: from then on only the
   // samples' own wake-ups drive it.
+  ASSERT_TRUE(p.matched([&] { return calls.load() > 0; }));
   const auto give_up = std::chrono::steady_clock::now() + 20s;
-  while ((Node::matched(w) < 1 || calls.load() == 0) && std::chrono::steady_clock::now() < give_up) {
-    std::this_thread::sleep_for(10ms);
-  }
-  ASSERT_EQ(Node::matched(w), 1);
-  ASSERT_GT(calls.load(), 0);
   msg::JointState m;
   m.q({0.0, 0.0});
   m.dq({0.0, 0.0});
   m.tau_applied({0.0, 0.0});
   for (int k = 0; k < kSamples; ++k) {
     m.k(k);
-    w->write(&m);
+    p.w->write(&m);
     if (k % 50 == 0) std::this_thread::sleep_for(1ms);  // both kinds of wake-up: bursts, single
     // Never more than half the reader's history (1000) outstanding: a work function held up by
     // a loaded machine must not lose samples to KEEP_LAST, which is not what is tested here.
@@ -112,7 +132,7 @@ TEST(NodeReceiveThread, EverySampleReachesTheWorkOneThreadAtATime) {
   if (runner.joinable()) runner.join();
   for (int i = 0; i < 20; ++i) {  // late samples after run() returned must not call the work
     m.k(kSamples + i);
-    w->write(&m);
+    p.w->write(&m);
   }
   std::this_thread::sleep_for(200ms);
   EXPECT_EQ(received.load(), kSamples);
@@ -120,29 +140,22 @@ TEST(NodeReceiveThread, EverySampleReachesTheWorkOneThreadAtATime) {
   EXPECT_EQ(overlaps.load(), 0);
   EXPECT_FALSE(called_after.load());
   EXPECT_GT(calls.load(), 0);
-  std::remove(profile.c_str());
 }
 
 TEST(NodeReceiveThread, AnExceptionInTheWorkComesOutOfRun) {
-  const std::string profile = udp_profile();
-  Node sub("rfdi-node-test-sub2", test_domain(), profile, Dispatch::receive_thread());
-  auto* r = sub.reader<msg::JointStatePubSubType>("test/node2", profile::kStreamReader);
-  Node pub("rfdi-node-test-pub2", test_domain(), profile);
-  auto* w = pub.writer<msg::JointStatePubSubType>("test/node2", profile::kStreamWriter);
-  sub.enable();
-  pub.enable();
+  Pair p("test/node2");
+  Node& sub = p.sub;
   std::thread writer([&] {
-    const auto give_up = std::chrono::steady_clock::now() + 20s;
-    while (Node::matched(w) < 1 && std::chrono::steady_clock::now() < give_up) std::this_thread::sleep_for(10ms);
+    p.matched();
     msg::JointState m;
     m.k(7);
-    w->write(&m);
+    p.w->write(&m);
   });
   msg::JointState buf;
   bool caught = false;
   try {
     sub.run([&] {
-      drain(r, buf, [&](const msg::JointState& m) {
+      drain(p.r, buf, [&](const msg::JointState& m) {
         if (m.k() == 7) throw std::runtime_error("bad sample 7");
       });
       return std::chrono::nanoseconds(100ms);
@@ -153,7 +166,6 @@ TEST(NodeReceiveThread, AnExceptionInTheWorkComesOutOfRun) {
   writer.join();
   EXPECT_TRUE(caught);
   EXPECT_TRUE(sub.stopped());
-  std::remove(profile.c_str());
 }
 
 }  // namespace
