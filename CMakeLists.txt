@@ -55,6 +55,9 @@ target_link_libraries(rfdi_sim PUBLIC rfdi_plant rfdi_control rfdi_fdi rfdi_supe
 add_library(rfdi_report common/report/report.cc common/report/trace.cc)
 target_link_libraries(rfdi_report PUBLIC rfdi_sim nlohmann_json::nlohmann_json)
 
+add_library(rfdi_sweep common/sim/sweep.cc)
+target_link_libraries(rfdi_sweep PUBLIC rfdi_config rfdi_sim rfdi_report)
+
 # --- DDS types, generated at build time by fastddsgen (with type objects for DDS tools) --------
 find_package(fastrtps 2.9 REQUIRED)
 find_package(spdlog REQUIRED)
@@ -98,8 +101,10 @@ rfdi_service_exe(recorder SOURCES services/recorder/main.cc LIBS rfdi_sim rfdi_r
 # --- executables --------------------------------------------------------------------------------
 add_library(rfdi_shm services/rfdi/shm.cc)
 add_executable(rfdi services/rfdi/main.cc services/rfdi/summary.cc services/rfdi/run.cc
-               services/rfdi/console.cc)
-target_link_libraries(rfdi PRIVATE rfdi_service rfdi_shm rfdi_sim rfdi_report)
+               services/rfdi/console.cc services/rfdi/sweep.cc)
+target_link_libraries(rfdi PRIVATE rfdi_service rfdi_shm rfdi_sim rfdi_report rfdi_sweep)
+set_source_files_properties(services/rfdi/sweep.cc PROPERTIES
+                            COMPILE_DEFINITIONS RFDI_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # rfdi run starts the services: build them with it.
 add_dependencies(rfdi rfdi-plant rfdi-controller rfdi-detector rfdi-identifier rfdi-supervisor
                  rfdi-recorder)

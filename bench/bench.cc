@@ -113,7 +113,7 @@ BENCHMARK(BM_Identifier)->Arg(0)->Arg(1);
 void BM_ClassifierEvaluate(benchmark::State& state) {
   ClassifierParams cp;
   Classifier c(1, cp);
-  c.on_detection(0, 0, 0.0);
+  c.on_detection(0, 0, 0.0, 0.0);
   Vec tau(1), z(1), q(1), dq(1);
   for (int64_t k = 0; k < 31000; ++k) {
     tau[0] = std::sin(k * 1e-3);

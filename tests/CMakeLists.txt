@@ -18,6 +18,7 @@ rfdi_test(plant_test SOURCES unit/plant_test.cc LIBS rfdi_config rfdi_sim)
 rfdi_test(translate_test SOURCES unit/translate_test.cc LIBS rfdi_dds)
 rfdi_test(node_test SOURCES unit/node_test.cc LIBS rfdi_dds)
 rfdi_test(scenario_test SOURCES scenario/scenario_test.cc LIBS rfdi_config rfdi_sim rfdi_report)
+rfdi_test(sweep_test SOURCES scenario/sweep_test.cc LIBS rfdi_sweep)
 rfdi_test(cli_test SOURCES cli/cli_test.cc LIBS)
 add_dependencies(cli_test rfdi)
 

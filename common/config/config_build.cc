@@ -189,7 +189,22 @@ SystemParams ConfigBuilder::build() const {
   k.range("supervisor.classifier.saturation_min_fraction", cl.saturation_min_fraction(), 0, 1);
   k.positive("supervisor.classifier.locked_max_speed", cl.locked_max_speed());
   k.nonneg("supervisor.classifier.locked_min_tau_std", cl.locked_min_tau_std());
-  k.positive("supervisor.classifier.locked_max_travel", cl.locked_max_travel());
+  k.nonneg("supervisor.classifier.locked_travel_counts", cl.locked_travel_counts());
+  k.nonneg("supervisor.classifier.noise_floor_fs_fraction", cl.noise_floor_fs_fraction());
+  k.positive("supervisor.classifier.locked_min_window_s", cl.locked_min_window_s());
+  k.nonneg("supervisor.classifier.locked_onset_speed", cl.locked_onset_speed());
+  k.positive("supervisor.classifier.ramp_min_slope", cl.ramp_min_slope());
+  k.positive("supervisor.classifier.ramp_exclusion_z", cl.ramp_exclusion_z());
+  k.positive("supervisor.classifier.ramp_max_slope", cl.ramp_max_slope());
+  k.nonneg("supervisor.classifier.ramp_max_onset_lead_s", cl.ramp_max_onset_lead_s());
+  k.range("supervisor.commit_probability", su.commit_probability(), 0.5, 1);
+  k.range("supervisor.commit_after", su.commit_after(), 1, 1000);
+  k.range("supervisor.revise_probability", su.revise_probability(), 0.5, 1);
+  k.range("supervisor.revise_after", su.revise_after(), 1, 1000);
+  k.range("supervisor.candidate_min_probability", su.candidate_min_probability(), 0, 0.5);
+  k.nonneg("supervisor.release_after_s", su.release_after_s());
+  k.positive("supervisor.rest_speed", su.rest_speed());
+  k.positive("supervisor.watch_travel_counts", su.watch_travel_counts());
   k.nonneg("supervisor.classifier.bic_penalty", cl.bic_penalty());
   for (int i = 0; i < su.responses_size(); ++i) {
     const auto& r = su.responses(i);
@@ -309,7 +324,37 @@ SystemParams ConfigBuilder::build() const {
   cf.saturation_min_fraction = cl.saturation_min_fraction();
   cf.locked_max_speed = cl.locked_max_speed();
   cf.locked_min_tau_std = cl.locked_min_tau_std();
-  cf.locked_max_travel = cl.locked_max_travel();
+  cf.locked_min_window_s = cl.locked_min_window_s();
+  cf.locked_onset_speed = cl.locked_onset_speed();
+  cf.ramp_min_slope = cl.ramp_min_slope();
+  cf.ramp_exclusion_z = cl.ramp_exclusion_z();
+  cf.ramp_max_slope = cl.ramp_max_slope();
+  cf.ramp_max_onset_lead_s = cl.ramp_max_onset_lead_s();
+  // Travel limits from the sensors: whole counts plus the span the encoder noise covers over
+  // the longest window, 2 sqrt(2 ln N) sigma for N samples.
+  {
+    const double samples = std::max(2.0, cl.max_window_s() / (s.dt * cl.decimation()));
+    const double span = 2.0 * std::sqrt(2.0 * std::log(samples));
+    const auto& sen = s.plant.sensors;
+    for (int i = 0; i < static_cast<int>(sen.quantum.size()) && i < 2; ++i) {
+      const double q = sen.ideal ? 0.0 : sen.quantum[i];
+      const double noise = sen.ideal ? 0.0 : span * sen.noise_std[i];
+      cf.locked_max_travel[i] = cl.locked_travel_counts() * q + noise + 1e-6;
+      // A still joint's velocity estimate dithers by more than the friction's smoothing speed,
+      // so its estimated torque swings by a part of f_s: the tolerance floor.
+      if (!sen.ideal) cf.noise_floor[i] = cl.noise_floor_fs_fraction() * s.model.fs[i];
+      sp.watch_travel[i] = su.watch_travel_counts() * q + noise + 1e-5;
+    }
+  }
+  sp.commit_probability = su.commit_probability();
+  sp.commit_after = su.commit_after();
+  sp.revise_probability = su.revise_probability();
+  sp.revise_after = su.revise_after();
+  sp.candidate_min_probability = su.candidate_min_probability();
+  sp.release_watch = su.release_watch();
+  sp.release_after_s = su.release_after_s();
+  sp.rest_speed = su.rest_speed();
+  sp.stop_time_s = co.stop_time_s();
   cf.bic_penalty = cl.bic_penalty();
   for (auto& r : sp.rules) r = ResponseRule{Action::kControlledStop, Severity::kCritical};
   for (const auto& r : su.responses()) {

@@ -1,5 +1,6 @@
 #include "common/dds/translate.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace rfdi::dds {
@@ -191,10 +192,19 @@ void to_msg(const Diagnosis& d, uint32_t index, msg::FaultDiagnosis& m) {
   m.t_stat(f.t_stat);
   m.n_eff(f.n_eff);
   m.travel(f.travel);
+  m.candidates().assign(f.candidates.begin(), f.candidates.end());
+  m.committed(d.committed());
 }
 
 std::string from_msg(const msg::FaultDiagnosis& m, int n, Diagnosis& d) {
-  if (m.cls() > msg::UNKNOWN) return "class " + std::to_string(m.cls()) + " unknown";
+  if (m.cls() > msg::UNDETERMINED) return "class " + std::to_string(m.cls()) + " unknown";
+  if (m.candidates().size() != static_cast<size_t>(kFaultClassCount)) {
+    return "candidates: " + std::to_string(m.candidates().size()) + " values, expected " +
+           std::to_string(kFaultClassCount);
+  }
+  for (double x : m.candidates()) {
+    if (!std::isfinite(x) || x < 0 || x > 1) return "candidates: a probability outside [0, 1]";
+  }
   std::string why = first(joint_in(m.joint(), n, false, d.joint), step(m.k()), finite(m.t(), "t"));
   if (!why.empty()) return why;
   d.cls = static_cast<FaultClass>(m.cls());
@@ -215,6 +225,7 @@ std::string from_msg(const msg::FaultDiagnosis& m, int n, Diagnosis& d) {
   f.t_stat = m.t_stat();
   f.n_eff = m.n_eff();
   f.travel = m.travel();
+  std::copy(m.candidates().begin(), m.candidates().end(), f.candidates.begin());
   // The evidence may be NaN legitimately (a fit that was not possible); the class and the
   // parameters it names may not.
   if (d.cls == FaultClass::kRamp) return first(finite(f.slope, "slope"), finite(f.ramp_start, "ramp_start"));
@@ -273,14 +284,15 @@ void to_msg(const AlertEvent& e, msg::Alert& m) {
   m.response_joint(joint_out(e.response.joint));
   m.response_apply_step(e.response.apply_step);
   m.response_time_scale(e.response.time_scale);
+  m.response_provisional(e.response.provisional);
 }
 
 std::string from_msg(const msg::Alert& m, int n, AlertEvent& e) {
   Alert& a = e.alert;
   if (m.id() == 0) return "id 0";
   if (m.severity() > msg::CRITICAL) return "severity unknown";
-  if (m.cls() > msg::UNKNOWN) return "class unknown";
-  if (m.response() > msg::SAFE_STOP) return "response unknown";
+  if (m.cls() > msg::UNDETERMINED) return "class unknown";
+  if (m.response() > msg::RELEASE_WATCH) return "response unknown";
   std::string why = first(joint_in(m.joint(), n, true, a.joint), step(m.k()), finite(m.t(), "t"));
   if (!why.empty()) return why;
   a.id = m.id();
@@ -305,6 +317,7 @@ std::string from_msg(const msg::Alert& m, int n, AlertEvent& e) {
   e.response.apply_step = m.response_apply_step();
   e.response.applied = a.applied;
   e.response.time_scale = m.response_time_scale();
+  e.response.provisional = m.response_provisional();
   return first(step(m.response_apply_step()), finite(m.response_time_scale(), "response_time_scale"));
 }
 

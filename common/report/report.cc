@@ -79,6 +79,12 @@ Json make_report(const SystemParams& p, const std::string& mode, int64_t steps,
       params["ramp_start_s"] = d.fit.ramp_start;
     }
     if (d.cls == FaultClass::kSaturated) params["tau_max_nm"] = d.fit.tau_max;
+    Json candidates = Json::object();
+    for (FaultClass c : {FaultClass::kFreeSwinging, FaultClass::kLocked, FaultClass::kRamp,
+                         FaultClass::kSaturated, FaultClass::kUnknown}) {
+      const double pc = d.fit.candidates[static_cast<int>(c)];
+      if (pc >= p.supervisor.candidate_min_probability) candidates[fault_class_name(c)] = pc;
+    }
     diag.push_back({{"joint", d.joint + 1},
                     {"class", fault_class_name(d.cls)},
                     {"t_s", d.t},
@@ -92,7 +98,9 @@ Json make_report(const SystemParams& p, const std::string& mode, int64_t steps,
                       {"tolerance_nm", d.fit.tolerance},
                       {"ramp_t_stat", d.fit.t_stat},
                       {"n_eff", d.fit.n_eff},
-                      {"travel_rad", d.fit.travel}}}});
+                      {"travel_rad", d.fit.travel}}},
+                    {"candidates", candidates},
+                    {"committed", d.committed()}});
   }
   r["diagnoses"] = diag;
 
@@ -104,6 +112,7 @@ Json make_report(const SystemParams& p, const std::string& mode, int64_t steps,
               {"applied", x.applied},
               {"effective_step", x.apply_step}};
     if (x.action == Action::kDerate) e["time_scale"] = x.time_scale;
+    e["provisional"] = x.provisional;
     resp.push_back(e);
   }
   r["responses"] = resp;

@@ -14,8 +14,20 @@ std::string_view fault_class_name(FaultClass c) {
     case FaultClass::kRamp: return "ramp";
     case FaultClass::kSaturated: return "saturated";
     case FaultClass::kUnknown: return "unknown";
+    case FaultClass::kUndetermined: return "undetermined";
   }
   return "?";
+}
+
+int tie_rank(FaultClass c) {
+  switch (c) {
+    case FaultClass::kRamp: return 5;
+    case FaultClass::kFreeSwinging: return 4;
+    case FaultClass::kUnknown: return 3;
+    case FaultClass::kLocked: return 2;
+    case FaultClass::kSaturated: return 1;
+    default: return 0;
+  }
 }
 
 Classifier::Classifier(int dof, ClassifierParams params)
@@ -24,7 +36,11 @@ Classifier::Classifier(int dof, ClassifierParams params)
       capacity_(static_cast<int>(p_.max_window_s / (p_.dt * p_.decimation)) + 1),
       ring_(dof),
       start_k_(dof, -1),
-      q_at_detection_(dof, 0.0) {
+      q_at_detection_(dof, 0.0),
+      dq_at_detection_(dof, 0.0),
+      t_detection_(dof, 0.0),
+      speed_peak_(dof, 0.0),
+      paused_(dof, false) {
   for (auto& r : ring_) {
     r.t.resize(capacity_);
     r.tau.resize(capacity_);
@@ -36,17 +52,37 @@ Classifier::Classifier(int dof, ClassifierParams params)
   abs_tau_.resize(capacity_);
 }
 
-void Classifier::on_detection(int joint, int64_t k, double q) {
+void Classifier::on_detection(int joint, int64_t k, double q, double dq) {
   if (start_k_[joint] >= 0) return;
   q_at_detection_[joint] = q;
+  dq_at_detection_[joint] = std::max(std::abs(dq), speed_peak_[joint]);
+  t_detection_[joint] = k * p_.dt;
   start_k_[joint] = k + static_cast<int64_t>(std::llround(p_.settle_s / p_.dt));
+}
+
+void Classifier::resume(int joint, int64_t k) {
+  if (!paused_[joint]) return;
+  paused_[joint] = false;
+  if (start_k_[joint] >= 0) {
+    start_k_[joint] = std::max(start_k_[joint], k + static_cast<int64_t>(std::llround(p_.settle_s / p_.dt)));
+  }
+}
+
+int64_t Classifier::first_evaluation_step(int joint) const {
+  (void)joint;
+  return static_cast<int64_t>(std::llround((p_.settle_s + p_.min_window_s) / p_.dt)) +
+         p_.decimation;
 }
 
 void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& q,
                      const Vec& dq) {
   if (k % p_.decimation != 0) return;
+  // Every joint's recent peak speed, halving every 0.1 s: the speed a joint had just before its
+  // detection, which the lagging velocity estimate no longer shows by then.
+  const double decay = std::exp2(-p_.dt * p_.decimation / 0.1);
+  for (int i = 0; i < n_; ++i) speed_peak_[i] = std::max(std::abs(dq[i]), speed_peak_[i] * decay);
   for (int i = 0; i < n_; ++i) {
-    if (start_k_[i] < 0 || k < start_k_[i]) continue;
+    if (start_k_[i] < 0 || k < start_k_[i] || paused_[i]) continue;
     Ring& r = ring_[i];
     const int slot = (r.head + r.size) % capacity_;
     r.t[slot] = k * p_.dt;
@@ -83,7 +119,7 @@ ClassFit Classifier::evaluate(int joint) {
   }
   const double rms_tau = std::sqrt(s_tau2 / n);
   const double tau_std = std::sqrt(std::max(0.0, s_tau2 / n - (s_tau / n) * (s_tau / n)));
-  fit.tolerance = std::max(p_.abs_tolerance, p_.rel_tolerance * rms_tau);
+  fit.tolerance = std::max({p_.abs_tolerance, p_.rel_tolerance * rms_tau, p_.noise_floor[joint]});
   fit.rms_free = std::sqrt(s_act2 / n);
 
   // Ramp: least-squares line act = a + b (t - t_mean).
@@ -106,10 +142,38 @@ ClassFit Classifier::evaluate(int joint) {
   fit.rms_ramp = std::sqrt(sres / n);
   const double se_b = n > 2 && stt > 0 ? std::sqrt(sres / (n - 2) / stt) : INFINITY;
   fit.t_stat = se_b > 0 ? std::abs(b) / se_b : INFINITY;
-  fit.slope = b;
-  fit.ramp_start = b != 0 ? t_mean - act_mean / b : 0.0;
-  const bool ramp_ok =
-      fit.t_stat >= p_.ramp_min_t_stat && std::abs(b) * fit.window_s >= p_.abs_tolerance;
+  fit.slope = fit.line_slope = b;
+  fit.ramp_start = fit.line_start = b != 0 ? t_mean - act_mean / b : 0.0;
+  // The ray through zero at the detection, act = g (t - T_detection): a ramp seen from its start
+  // has one parameter, and its slope is known twice as well as the free line's.
+  double srr = 0, sra = 0;
+  for (int j = 0; j < n; ++j) {
+    const double dt = at(r.t, j) - t_detection_[joint];
+    srr += dt * dt;
+    sra += dt * at(r.act, j);
+  }
+  const double g_ray = srr > 0 ? sra / srr : 0.0;
+  double sres_ray = 0;
+  for (int j = 0; j < n; ++j) {
+    const double e = at(r.act, j) - g_ray * (at(r.t, j) - t_detection_[joint]);
+    sres_ray += e * e;
+  }
+  const double se_ray = n > 1 && srr > 0 ? std::sqrt(sres_ray / (n - 1) / srr) : INFINITY;
+  // A ramp starts at zero torque at its onset, which its detection follows closely: the line
+  // must pass near zero by the detection time (within the tolerance, or ramp_max_onset_lead_s
+  // of travel along it).
+  // "Near": within abs_tolerance or three standard errors of the line's value there (the line's
+  // own statistics, not the noise floor: a saturated joint's clamp is often below that floor).
+  const double at_detection = act_mean + b * (t_detection_[joint] - t_mean);
+  const double lead = (t_detection_[joint] - t_mean) / std::max(fit.window_s, 1e-9);
+  const double se_line = std::sqrt(sres / std::max(1, n - 2) / std::max(2.0, n * 0.5)) *
+                         std::sqrt(1.0 + 12.0 * lead * lead);
+  const bool starts_near_zero =
+      std::abs(at_detection) <= std::max(p_.abs_tolerance, 3.0 * se_line) +
+                                    std::min(std::abs(b), p_.ramp_max_slope) *
+                                        p_.ramp_max_onset_lead_s;
+  const bool ramp_ok = fit.t_stat >= p_.ramp_min_t_stat &&
+                       std::abs(b) * fit.window_s >= p_.abs_tolerance && starts_near_zero;
 
   // Saturation: minimize sum (act - clamp(tau, +-m))^2 over m. With the samples sorted by |tau|,
   // for m between two consecutive |tau| the samples below contribute (act - tau)^2 and those above
@@ -148,9 +212,18 @@ ClassFit Classifier::evaluate(int joint) {
   }
   fit.rms_saturated = std::sqrt(std::max(0.0, best) / n);
   fit.tau_max = best_m;
-  int over = 0;
-  for (int j = 0; j < n; ++j) over += abs_tau_[j] > best_m + p_.abs_tolerance;
+  // The clamp shows only where |tau| crosses tau_max in both directions of the torque: held on
+  // one side it is a constant torque, which a ramp's early part also is.
+  int over = 0, over_pos = 0, over_neg = 0;
+  for (int j = 0; j < n; ++j) {
+    const bool above = abs_tau_[j] > best_m + p_.abs_tolerance;
+    over += above;
+    over_pos += above && at(r.tau, j) > 0;
+    over_neg += above && at(r.tau, j) < 0;
+  }
   const bool sat_ok = best_m > p_.abs_tolerance && over >= p_.saturation_min_fraction * n;
+  const double side_min = 0.25 * p_.saturation_min_fraction * n;
+  const bool sat_shape = over_pos >= side_min && over_neg >= side_min;
 
   // Model selection by BIC with an effective sample size: the residuals are correlated (the
   // observer and the velocity filter smooth them), so n is discounted by the lag-1
@@ -175,37 +248,79 @@ ClassFit Classifier::evaluate(int joint) {
     q_max = std::max(q_max, at(r.q, j));
   }
   fit.travel = q_max - q_min;
-  const bool still = fit.window_s >= p_.locked_min_window_s &&
-                     fit.travel <= p_.locked_max_travel && max_dq <= p_.locked_max_speed &&
+  // A joint moving at its detection that then stays still has stopped dead: a free-swinging or
+  // ramp joint (no actuator torque at first) coasts on its momentum against friction instead.
+  const bool stopped_dead = std::abs(dq_at_detection_[joint]) >= p_.locked_onset_speed;
+  const double travel_limit = p_.locked_max_travel[joint];
+  // (The velocity estimate lags a sudden stop: a joint that stopped dead is judged by its
+  // encoder alone.)
+  const bool still = fit.window_s + 1e-9 >= (stopped_dead ? p_.min_window_s : p_.locked_min_window_s) &&
+                     fit.travel <= travel_limit &&
+                     (stopped_dead || max_dq <= p_.locked_max_speed) &&
                      tau_std >= p_.locked_min_tau_std;
-
-  // Posterior odds of the best model against the runner-up, from their BIC difference.
-  auto odds = [](double best, double other) {
-    return std::isfinite(other) ? 1.0 / (1.0 + std::exp(-(other - best) / 2.0)) : 1.0;
-  };
   const double best_bic = std::min({s_free, s_ramp, s_sat});
   const double best_rms = best_bic == s_free ? fit.rms_free
                           : best_bic == s_ramp ? fit.rms_ramp
-                                           : fit.rms_saturated;
-  // A locked joint and a free-swinging joint stalled on friction both give zeta = tau; only the
-  // torque the locked joint takes from the moving links (coupling) tells them apart. With nothing
-  // moving the two are indistinguishable, and the class with the safer response is chosen.
-  if (still && fit.rms_free > p_.abs_tolerance) {
-    fit.cls = FaultClass::kLocked;
-    fit.confidence = std::clamp(1.0 - fit.travel / p_.locked_max_travel, 0.0, 1.0);
-  } else if (best_rms > fit.tolerance) {
-    fit.cls = FaultClass::kUnknown;
-    fit.confidence = std::clamp(best_rms / fit.tolerance - 1.0, 0.0, 1.0);
-  } else if (best_bic == s_ramp) {
-    fit.cls = FaultClass::kRamp;
-    fit.confidence = odds(s_ramp, std::min(s_free, s_sat));
-  } else if (best_bic == s_sat) {
-    fit.cls = FaultClass::kSaturated;
-    fit.confidence = odds(s_sat, std::min(s_free, s_ramp));
-  } else {
-    fit.cls = FaultClass::kFreeSwinging;
-    fit.confidence = odds(s_free, std::min(s_ramp, s_sat));
+                                               : fit.rms_saturated;
+
+  // Candidates: log-weights relative to free-swinging, -(BIC - BIC_free) / 2, normalized in log
+  // space (a resolved ramp over a long window is exp(1000) times likelier). The slope's standard
+  // error is widened by the effective sample size (the residuals are correlated).
+  constexpr double kOut = -INFINITY;
+  ClassProbabilities lw;
+  lw.fill(kOut);
+  auto rel = [&](double s) { return std::isfinite(s) ? -(s - s_free) / 2.0 : kOut; };
+  double l_ramp = rel(s_ramp);
+  if (!ramp_ok) {
+    // Not resolved: as likely as the data allow a ramp of |slope| >= ramp_min_slope to be.
+    // Judged on the ray (a ramp from the detection on); its error widened like the line's.
+    const double se_r = std::isfinite(se_ray) ? se_ray * std::sqrt(n / n_eff) : INFINITY;
+    const bool excluded =
+        std::isfinite(se_r) && std::abs(g_ray) + p_.ramp_exclusion_z * se_r < p_.ramp_min_slope;
+    const double gap = std::max(0.0, p_.ramp_min_slope - std::abs(g_ray));
+    const double z = std::isfinite(se_r) && se_r > 0 ? gap / se_r : 0.0;
+    l_ramp = excluded || !starts_near_zero ? kOut : -0.5 * z * z;
   }
+  // A saturation seen on one side only stays possible but never leads a possible ramp.
+  double l_sat = rel(s_sat);
+  if (!sat_shape && l_ramp > kOut) l_sat = std::min(l_sat, l_ramp);
+  const double l_best = std::max({0.0, l_ramp, l_sat});
+  lw[static_cast<int>(FaultClass::kFreeSwinging)] = 0.0;
+  lw[static_cast<int>(FaultClass::kRamp)] = l_ramp;
+  lw[static_cast<int>(FaultClass::kSaturated)] = l_sat;
+  if (still && stopped_dead) {
+    // Only a lock stops a moving joint dead.
+    lw.fill(kOut);
+    lw[static_cast<int>(FaultClass::kLocked)] = 0.0;
+  } else if (still && fit.rms_free > fit.tolerance) {
+    // A still joint that takes more torque than its noise: a lock (it takes the torque the
+    // moving links exert), or a stalled joint with a torque model. As likely as the best of
+    // those. (One that takes none is explained by free-swinging, the more cautious class.)
+    lw[static_cast<int>(FaultClass::kLocked)] = l_best;
+  } else if (best_rms > fit.tolerance && fit.window_s + 1e-9 >= p_.locked_min_window_s) {
+    // (A short window that nothing fits is a transient: the models compete on.)
+    lw.fill(kOut);
+    lw[static_cast<int>(FaultClass::kUnknown)] = 0.0;
+  }
+  const double l_max = *std::max_element(lw.begin(), lw.end());
+  double total = 0;
+  for (double& x : lw) {
+    x = x > kOut ? std::exp(x - l_max) : 0.0;
+    total += x;
+  }
+  FaultClass top = FaultClass::kFreeSwinging;
+  for (FaultClass c : {FaultClass::kFreeSwinging, FaultClass::kLocked, FaultClass::kRamp,
+                       FaultClass::kSaturated, FaultClass::kUnknown}) {
+    const int i = static_cast<int>(c);
+    fit.candidates[i] = lw[i] / total;
+    const double pt = fit.candidates[static_cast<int>(top)];
+    if (fit.candidates[i] > pt * (1 + 1e-9) ||
+        (fit.candidates[i] >= pt * (1 - 1e-9) && tie_rank(c) > tie_rank(top))) {
+      top = c;
+    }
+  }
+  fit.cls = top;
+  fit.confidence = fit.candidates[static_cast<int>(top)];
   if (fit.cls != FaultClass::kRamp) fit.slope = fit.ramp_start = 0.0;
   if (fit.cls != FaultClass::kSaturated) fit.tau_max = 0.0;
   return fit;

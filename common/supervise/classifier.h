@@ -20,9 +20,20 @@
 // and with the seed's sgn friction model and a velocity estimate that hovers around zero the
 // signature then carries ~1 N*m of noise on the WAM; only long windows resolve a 0.05 N*m/s ramp.
 //
+// Candidates: each evaluation also gives the probability of every class still possible
+// (ClassFit::candidates), from the same BIC scores, with two corrections for what a window cannot
+// yet show: a ramp whose slope is not resolved keeps the probability of the best ramp with
+// |slope| >= ramp_min_slope (exp(-z^2/2) relative to free-swinging, z the distance of that slope
+// from the fit in standard errors), and is excluded only once the slope interval lies below
+// ramp_min_slope; a still joint makes locked as likely as the best torque model. Unknown takes
+// the probability when no model fits within the tolerance. `cls` is the most probable class; of
+// equally probable ones the class whose response is the more conservative (ramp, free-swinging,
+// unknown, locked, saturated: see tie_rank()).
+//
 // Samples are kept every `decimation` steps in a preallocated ring; evaluate() allocates nothing.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string_view>
 #include <vector>
@@ -31,8 +42,22 @@
 
 namespace rfdi {
 
-enum class FaultClass : uint8_t { kNone, kFreeSwinging, kLocked, kRamp, kSaturated, kUnknown };
+// kUndetermined: a fault is there, but the evidence does not yet single out one class; the
+// diagnosis then lists the classes still possible (ClassFit::candidates). Values are fixed: the
+// wire (idl/rfdi.idl) and the configuration map them by explicit tables.
+enum class FaultClass : uint8_t { kNone, kFreeSwinging, kLocked, kRamp, kSaturated, kUnknown,
+                                  kUndetermined };
+inline constexpr int kFaultClassCount = 7;
 [[nodiscard]] std::string_view fault_class_name(FaultClass c);
+// The rank of a class in a true tie: higher wins. The order is that of the responses' caution:
+// ramp (cut the actuator, brake, stop) > free-swinging (brake, stop) > unknown (stop) > locked
+// (continue on the others) > saturated (derate).
+[[nodiscard]] int tie_rank(FaultClass c);
+// The four fault classes a diagnosis can commit to, in the order of their enum values.
+inline constexpr std::array<FaultClass, 4> kFaultClasses{
+    FaultClass::kFreeSwinging, FaultClass::kLocked, FaultClass::kRamp, FaultClass::kSaturated};
+// Probability of each class, indexed by FaultClass; only the four fault classes are ever > 0.
+using ClassProbabilities = std::array<double, kFaultClassCount>;
 
 struct ClassifierParams {
   double dt = 0.001;
@@ -41,14 +66,30 @@ struct ClassifierParams {
   double max_window_s = 30.0;
   int decimation = 10;
   double abs_tolerance = 0.1;
+  // Per joint, N*m: the tolerance never goes below this floor, the torque noise a still joint's
+  // velocity estimate makes through the model's Coulomb friction (set by the configuration).
+  std::array<double, kMaxJoints> noise_floor{};
   double rel_tolerance = 0.1;
   double ramp_min_t_stat = 6.0;
   double saturation_min_fraction = 0.1;
   double locked_max_speed = 0.01;
   double locked_min_tau_std = 0.1;
-  double locked_max_travel = 5e-4;  // rad
+  // Per joint, rad: derived from the sensors by the configuration (quantum and noise).
+  std::array<double, kMaxJoints> locked_max_travel{5e-4, 5e-4, 5e-4, 5e-4, 5e-4, 5e-4, 5e-4};
+  // |velocity estimate| at the detection, rad/s, above which a joint that then stays still has
+  // stopped dead: locked, decided after min_window_s instead of locked_min_window_s.
+  double locked_onset_speed = 0.1;
   double locked_min_window_s = 0.7;
   double bic_penalty = 3.0;
+  // Candidates (see evaluate()): the slowest ramp of interest, N*m/s. A window whose slope
+  // interval |b| +- ramp_exclusion_z se_b lies wholly below it excludes the ramp; until then a
+  // ramp that started near zero torque cannot be told from a free-swinging joint.
+  double ramp_min_slope = 0.02;
+  double ramp_exclusion_z = 2.0;
+  // A resolved ramp's line must be near zero at the detection (see evaluate()), s.
+  double ramp_max_onset_lead_s = 0.5;
+  // The fastest ramp of interest, N*m/s: a short window's steep line is not taken for one.
+  double ramp_max_slope = 1.0;
 };
 
 // The outcome of one evaluation of one joint.
@@ -59,8 +100,11 @@ struct ClassFit {
   double ramp_start = 0.0;             // ramp: T^, s
   double tau_max = 0.0;                // saturated: tau^_max, N*m
   // Evidence, for logs and tests.
+  double line_slope = 0.0, line_start = 0.0;  // the least-squares line, whatever the class
   double tolerance = 0.0, rms_free = 0.0, rms_ramp = 0.0, rms_saturated = 0.0, t_stat = 0.0;
   double window_s = 0.0;
+  // The classes still possible and their probabilities (sum 1 when cls != kNone).
+  ClassProbabilities candidates{};
   double n_eff = 0.0, bic_free = 0.0, bic_ramp = 0.0, bic_saturated = 0.0, travel = 0.0;
 };
 
@@ -69,12 +113,20 @@ class Classifier {
   Classifier(int dof, ClassifierParams params);
 
   // Joint i (0-based) was detected at step k: its window starts settle_s later.
-  void on_detection(int joint, int64_t k, double q);
-  // Sample k: tau over [k-1, k], the signature zeta^_tau at k, the measured velocity.
+  void on_detection(int joint, int64_t k, double q, double dq);
+  // Sample k: tau over [k-1, k], the signature zeta^_tau at k, the measured velocity. Call it
+  // for every step, from before any detection (it keeps each joint's recent peak speed).
   void add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& q, const Vec& dq);
   // Tests every class on joint i's window. No allocation.
   [[nodiscard]] ClassFit evaluate(int joint);
   [[nodiscard]] bool armed(int joint) const { return start_k_[joint] >= 0; }
+  // Samples of joint i are not taken while it is paused (braked: its signature then shows the
+  // brake, not the actuator), and resume `settle_s` after resume(). The window keeps its samples.
+  void pause(int joint) { paused_[joint] = true; }
+  void resume(int joint, int64_t k);
+  [[nodiscard]] bool paused(int joint) const { return paused_[joint]; }
+  // Steps from the joint's detection to its first possible evaluation (settle + min window).
+  [[nodiscard]] int64_t first_evaluation_step(int joint) const;
 
  private:
   struct Ring {
@@ -86,6 +138,10 @@ class Classifier {
   std::vector<Ring> ring_;
   std::vector<int64_t> start_k_;
   std::vector<double> q_at_detection_;
+  std::vector<double> dq_at_detection_;
+  std::vector<double> t_detection_;
+  std::vector<double> speed_peak_;
+  std::vector<bool> paused_;
   std::vector<int> order_;  // workspace for the saturation fit
   std::vector<double> abs_tau_;
 };

@@ -14,6 +14,7 @@ std::string_view action_name(Action a) {
     case Action::kContinueHealthy: return "continue_healthy";
     case Action::kControlledStop: return "controlled_stop";
     case Action::kSafeStop: return "safe_stop";
+    case Action::kReleaseWatch: return "release_watch";
   }
   return "?";
 }
@@ -47,7 +48,13 @@ Supervisor::Supervisor(const RobotModel& model, SupervisorParams params)
       current_(n_),
       pending_(n_, FaultClass::kNone),
       pending_count_(n_, 0),
-      frozen_(n_, false) {
+      frozen_(n_, false),
+      first_eval_k_(n_, -1),
+      provisional_taken_(n_, false),
+      candidate_set_(n_, 0),
+      released_(n_, false),
+      q_released_(n_, 0.0),
+      last_fit_(n_) {
   for (int i = 0; i < n_; ++i) current_[i].joint = i;
   diagnoses_.reserve(64);
   responses_.reserve(16);
@@ -132,10 +139,13 @@ void Supervisor::respond(int joint, FaultClass cls, const ClassFit& fit, const J
       for (int j = 0; j < n_; ++j) next.joint[j] = JointAction::kBrake;
       next.stop = true;
       break;
-    case Action::kNone: break;
+    case Action::kNone:
+    case Action::kReleaseWatch: break;
   }
   const bool apply = p_.apply_responses && action != Action::kNone;
+  released_[joint] = false;
   Response r;
+  r.cls = cls;
   r.joint = action == Action::kControlledStop || action == Action::kSafeStop ? -1 : joint;
   r.action = action;
   r.k = s.k;
@@ -145,9 +155,7 @@ void Supervisor::respond(int joint, FaultClass cls, const ClassFit& fit, const J
   r.time_scale = next.time_scale;
   responses_.push_back(r);
   if (apply) {
-    next.apply_step = r.apply_step;
-    cmd_ = next;
-    out_.command = cmd_;
+    issue(next, s.k);
     frozen_[joint] = true;
   }
   std::string params;
@@ -179,17 +187,144 @@ const SupervisorStep& Supervisor::service_lost(const std::string& service, const
   r.applied = p_.apply_responses;
   r.time_scale = next.time_scale;
   responses_.push_back(r);
-  if (r.applied) {
-    next.apply_step = r.apply_step;
-    cmd_ = next;
-    out_.command = cmd_;
-  }
+  if (r.applied) issue(next, k);
   raise(Severity::kCritical, -1, FaultClass::kNone, k, t,
         service + " stopped answering (" + why + "): safe_stop " +
             (r.applied ? "applied" : "recommended"),
         Action::kSafeStop, r.applied);
   alerts_.back().response_index = static_cast<int>(responses_.size()) - 1;
   return out_;
+}
+
+void Supervisor::issue(const AccommodationCommand& next, int64_t k) {
+  cmd_ = next;
+  cmd_.apply_step = k + p_.latency_steps;
+  out_.command = cmd_;
+  if (cmd_.stop && stop_from_ < 0) stop_from_ = cmd_.apply_step;
+  for (int j = 0; j < n_; ++j) {
+    if (cmd_.joint[j] == JointAction::kBrake || cmd_.joint[j] == JointAction::kCutBrake) {
+      classifier_.pause(j);
+    }
+  }
+}
+
+std::string Supervisor::candidates_text(const ClassFit& fit) const {
+  std::string out;
+  for (FaultClass c : {FaultClass::kFreeSwinging, FaultClass::kLocked, FaultClass::kRamp,
+                       FaultClass::kSaturated, FaultClass::kUnknown}) {
+    const double pc = fit.candidates[static_cast<int>(c)];
+    if (pc < p_.candidate_min_probability) continue;
+    if (!out.empty()) out += ", ";
+    out += format("%s %.2f", std::string(fault_class_name(c)).c_str(), pc);
+  }
+  return out;
+}
+
+// At the first evaluation: the response safe for every class still possible.
+void Supervisor::provisional(int joint, const ClassFit& fit, const JointSample& s) {
+  provisional_taken_[joint] = true;
+  auto possible = [&](FaultClass c) {
+    return fit.candidates[static_cast<int>(c)] >= p_.candidate_min_probability;
+  };
+  if (!possible(FaultClass::kFreeSwinging) && !possible(FaultClass::kRamp) &&
+      !possible(FaultClass::kUnknown)) {
+    return;  // locked or saturated: observe on, the class's response once committed
+  }
+  AccommodationCommand next = cmd_;
+  next.joint[joint] = JointAction::kBrake;
+  next.stop = true;
+  Response r;
+  r.joint = joint;
+  r.action = Action::kBrakeHold;
+  r.k = s.k;
+  r.apply_step = s.k + p_.latency_steps;
+  r.t = s.t;
+  r.applied = p_.apply_responses;
+  r.time_scale = next.time_scale;
+  r.provisional = true;
+  r.cls = FaultClass::kUndetermined;
+  responses_.push_back(r);
+  if (r.applied) issue(next, s.k);
+  raise(Severity::kCritical, joint, FaultClass::kUndetermined, s.k, s.t,
+        format("joint %d: fault undetermined (%s): brake_hold %s until the class is known",
+               joint + 1, candidates_text(fit).c_str(), r.applied ? "applied" : "recommended"),
+        Action::kBrakeHold, r.applied);
+  alerts_.back().response_index = static_cast<int>(responses_.size()) - 1;
+}
+
+void Supervisor::commit(int joint, FaultClass cls, const ClassFit& fit, const JointSample& s,
+                        bool changed) {
+  Diagnosis& cur = current_[joint];
+  cur.cls = cls;
+  cur.k = s.k;
+  cur.t = s.t;
+  cur.fit = fit;
+  cur.fit.cls = cls;
+  diagnoses_.push_back(cur);
+  ++out_.new_diagnoses;
+  pending_count_[joint] = 0;
+  pending_[joint] = FaultClass::kNone;
+  if (changed) respond(joint, cls, cur.fit, s);
+}
+
+void Supervisor::decide(int joint, const ClassFit& fit, const JointSample& s) {
+  const int i = joint;
+  Diagnosis& cur = current_[i];
+  const FaultClass top = fit.cls;
+  const double p_top = fit.confidence;
+  if (!cur.committed()) {
+    const bool strong = p_top >= p_.commit_probability;
+    pending_count_[i] = strong ? (pending_[i] == top ? pending_count_[i] + 1 : 1) : 0;
+    pending_[i] = strong ? top : FaultClass::kNone;
+    if (pending_count_[i] >= p_.commit_after) {
+      commit(i, top, fit, s, true);
+      return;
+    }
+    if (!provisional_taken_[i]) provisional(i, fit, s);
+    // An undetermined update when the candidates or the leading class change: published, no alert.
+    uint32_t set = 0;
+    for (int c = 0; c < kFaultClassCount; ++c) {
+      if (fit.candidates[c] >= p_.candidate_min_probability) set |= 1u << c;
+    }
+    set |= static_cast<uint32_t>(top) << 8;
+    if (set != candidate_set_[i] || cur.cls == FaultClass::kNone) {
+      candidate_set_[i] = set;
+      cur.cls = FaultClass::kUndetermined;
+      cur.k = s.k;
+      cur.t = s.t;
+      cur.fit = fit;
+      diagnoses_.push_back(cur);
+      ++out_.new_diagnoses;
+    }
+    return;
+  }
+  if (top != cur.cls) {
+    const bool strong = p_top >= p_.revise_probability;
+    pending_count_[i] = strong ? (pending_[i] == top ? pending_count_[i] + 1 : 1) : 0;
+    pending_[i] = strong ? top : FaultClass::kNone;
+    if (pending_count_[i] >= p_.revise_after) commit(i, top, fit, s, true);
+    return;
+  }
+  pending_count_[i] = 0;
+  pending_[i] = FaultClass::kNone;
+  // Same class: a refined parameter is a revision too (no new alert).
+  if ((top == FaultClass::kRamp && param_changed(fit.slope, cur.fit.slope)) ||
+      (top == FaultClass::kSaturated && param_changed(fit.tau_max, cur.fit.tau_max))) {
+    commit(i, top, fit, s, false);
+  }
+}
+
+// A released, undetermined joint: braked again, and the ramp committed, the moment it moves.
+void Supervisor::watch(int joint, const JointSample& s) {
+  if (std::abs(s.q[joint] - q_released_[joint]) <= p_.watch_travel[joint]) return;
+  released_[joint] = false;
+  ClassFit fit = last_fit_[joint];
+  fit.candidates.fill(0.0);
+  fit.candidates[static_cast<int>(FaultClass::kRamp)] = 1.0;
+  fit.confidence = 1.0;
+  fit.slope = fit.line_slope;
+  fit.ramp_start = fit.line_start;
+  commit(joint, FaultClass::kRamp, fit, s, true);
 }
 
 const SupervisorStep& Supervisor::step(const JointSample& s, const DetectorResult& det,
@@ -199,41 +334,63 @@ const SupervisorStep& Supervisor::step(const JointSample& s, const DetectorResul
   out_.command.reset();
   for (int i = 0; i < n_; ++i) {
     if (!det.new_detection[i]) continue;
-    classifier_.on_detection(i, s.k, s.q[i]);
+    classifier_.on_detection(i, s.k, s.q[i], s.dq[i]);
+    first_eval_k_[i] = s.k + classifier_.first_evaluation_step(i);
     raise(Severity::kWarning, i, FaultClass::kNone, s.k, s.t,
           format("joint %d: fault detected, |eps| = %.4f N*m", i + 1, det.dead_zone[i]),
           Action::kNone, false);
   }
-  if (sig.active) classifier_.add(s.k, s.tau_applied, sig.zeta_tau, s.q, s.dq);
-  if (s.k % p_.classify_period_steps != 0) return out_;
+  classifier_.add(s.k, s.tau_applied, sig.active ? sig.zeta_tau : s.tau_applied, s.q, s.dq);
+
+  // The arm at rest under a stop: release the braked, undetermined joints, then watch them.
+  if (stop_from_ >= 0 && s.k >= stop_from_ + std::llround(p_.stop_time_s / p_.dt)) {
+    const bool rest = s.dq.cwiseAbs().maxCoeff() < p_.rest_speed;
+    rest_since_ = rest ? (rest_since_ < 0 ? s.k : rest_since_) : -1;
+  }
+  for (int i = 0; i < n_; ++i) {
+    if (released_[i]) {
+      watch(i, s);
+      continue;
+    }
+    if (!p_.apply_responses || !p_.release_watch || frozen_[i] || !provisional_taken_[i] ||
+        current_[i].committed() || cmd_.joint[i] != JointAction::kBrake || rest_since_ < 0 ||
+        s.k < rest_since_ + std::llround(p_.release_after_s / p_.dt)) {
+      continue;
+    }
+    AccommodationCommand next = cmd_;
+    next.joint[i] = JointAction::kCut;
+    Response r;
+    r.joint = i;
+    r.action = Action::kReleaseWatch;
+    r.k = s.k;
+    r.apply_step = s.k + p_.latency_steps;
+    r.t = s.t;
+    r.applied = true;
+    r.time_scale = next.time_scale;
+    r.provisional = true;
+    r.cls = FaultClass::kUndetermined;
+    responses_.push_back(r);
+    issue(next, s.k);
+    classifier_.resume(i, r.apply_step);
+    released_[i] = true;
+    q_released_[i] = s.q[i];
+    raise(Severity::kInfo, i, FaultClass::kUndetermined, s.k, s.t,
+          format("joint %d: arm at rest; brake released at zero command, braked again if it "
+                 "moves", i + 1),
+          Action::kReleaseWatch, true);
+    alerts_.back().response_index = static_cast<int>(responses_.size()) - 1;
+  }
 
   for (int i = 0; i < n_; ++i) {
-    if (!classifier_.armed(i) || frozen_[i]) continue;
+    if (!classifier_.armed(i) || frozen_[i] || classifier_.paused(i) || first_eval_k_[i] < 0 ||
+        s.k < first_eval_k_[i] ||
+        (s.k - first_eval_k_[i]) % p_.classify_period_steps != 0) {
+      continue;
+    }
     const ClassFit fit = classifier_.evaluate(i);
     if (fit.cls == FaultClass::kNone) continue;
-    Diagnosis& cur = current_[i];
-    bool accept = false, changed = false;
-    if (cur.cls == FaultClass::kNone) {
-      accept = changed = true;
-    } else if (fit.cls != cur.cls) {
-      pending_count_[i] = pending_[i] == fit.cls ? pending_count_[i] + 1 : 1;
-      pending_[i] = fit.cls;
-      accept = changed = pending_count_[i] >= p_.revise_after;
-    } else {
-      pending_count_[i] = 0;
-      // Same class: a refined parameter is a revision too (no new alert).
-      accept = (fit.cls == FaultClass::kRamp && param_changed(fit.slope, cur.fit.slope)) ||
-               (fit.cls == FaultClass::kSaturated && param_changed(fit.tau_max, cur.fit.tau_max));
-    }
-    if (!accept) continue;
-    pending_count_[i] = 0;
-    cur.cls = fit.cls;
-    cur.k = s.k;
-    cur.t = s.t;
-    cur.fit = fit;
-    diagnoses_.push_back(cur);
-    ++out_.new_diagnoses;
-    if (changed) respond(i, fit.cls, fit, s);
+    last_fit_[i] = fit;
+    decide(i, fit, s);
   }
   return out_;
 }

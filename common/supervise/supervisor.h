@@ -2,6 +2,21 @@
 // and the identifier's outputs, keeps a diagnosis per joint (revisable), picks a response from the
 // class -> response table, and raises alerts as data.
 //
+// Diagnoses are honest (DESIGN.md section 2): until the evidence separates the classes a
+// diagnosis is `undetermined` and lists the candidates with their probabilities; it commits to a
+// class only as SupervisorParams' commitment rule allows. An undetermined update is published as
+// a diagnosis but raises no alert; a commitment or a committed change does.
+//
+// Responses are staged: at a joint's first evaluation after its detection, a provisional response
+// safe for every class still possible: brake_hold (brake the joint, bring the arm to a
+// controlled stop) if free-swinging, ramp or unknown is possible, nothing while only locked or
+// saturated are (neither needs the arm stopped, and both stay observable while it moves). Once
+// the class is committed, the class's own response from the table. A braked joint's signature
+// shows the brake, not the actuator, so the classifier ignores it while braked; with
+// release_watch an applied, braked, undetermined joint is released at zero command once the arm
+// is at rest and braked again if it moves: the ramp (its actuator pushes) is then committed, a
+// free-swinging or locked joint stays still and its window grows until the ramp is excluded.
+//
 // With apply_responses the responses become AccommodationCommands that take effect at the
 // declared step k + L (L = latency_steps), which is what lets sim and lockstep agree bit for bit;
 // without it (advisory, as in the seed's experiments) alerts recommend and the arm is untouched.
@@ -25,8 +40,10 @@
 namespace rfdi {
 
 // kSafeStop is the response to a lost service (DESIGN.md section 4): every joint braked, power on.
+// kReleaseWatch: a joint braked before its class was known is released at zero command, power
+// on, while the rest of the arm is held at rest, and braked again the moment it moves.
 enum class Action : uint8_t { kNone, kBrakeHold, kCutBrakeStop, kDerate, kContinueHealthy,
-                              kControlledStop, kSafeStop };
+                              kControlledStop, kSafeStop, kReleaseWatch };
 enum class Severity : uint8_t { kInfo, kWarning, kCritical };
 [[nodiscard]] std::string_view action_name(Action a);
 [[nodiscard]] std::string_view severity_name(Severity s);
@@ -42,11 +59,27 @@ struct SupervisorParams {
   int latency_steps = 2;
   int classify_period_steps = 50;
   double min_time_scale = 0.2;
-  // Consecutive evaluations a new class must win before it revises a diagnosis.
-  int revise_after = 3;
+  // Commitment (see Supervisor): a diagnosis commits to its leading class once that class has
+  // had probability >= commit_probability in commit_after consecutive evaluations; a committed
+  // class changes only to one with probability >= revise_probability in revise_after
+  // consecutive evaluations. Classes under candidate_min_probability are not candidates.
+  double commit_probability = 0.95;
+  int commit_after = 3;
+  double revise_probability = 0.99;
+  int revise_after = 5;
+  double candidate_min_probability = 0.01;
+  // Applied: a joint braked while undetermined is released at zero command (power on) once the
+  // arm has been at rest (every |dq| < rest_speed) for release_after_s, and braked again when it
+  // travels more than watch_travel (rad, per joint) from where it was released: only an actuator
+  // that delivers torque it was not asked for (a ramp) moves it then. false: it stays braked.
+  bool release_watch = true;
+  double release_after_s = 0.5;
+  double rest_speed = 0.01;
+  std::array<double, kMaxJoints> watch_travel{2e-3, 2e-3, 2e-3, 2e-3, 2e-3, 2e-3, 2e-3};
+  double stop_time_s = 1.0;  // the controller's, to know when the arm is at rest
   ClassifierParams classifier;
   // Indexed by FaultClass.
-  std::array<ResponseRule, 6> rules{};
+  std::array<ResponseRule, kFaultClassCount> rules{};
   // For the derate: trajectory amplitude and frequency, and the model's friction and inertia.
   double amplitude = 0.8, frequency = 1.0;
 };
@@ -57,6 +90,10 @@ struct Diagnosis {
   int64_t k = 0;
   double t = 0.0;
   ClassFit fit;
+  // A committed diagnosis names one class; an undetermined one lists fit.candidates.
+  [[nodiscard]] bool committed() const {
+    return cls != FaultClass::kNone && cls != FaultClass::kUndetermined;
+  }
 };
 
 struct Response {
@@ -67,6 +104,9 @@ struct Response {
   double t = 0.0;
   bool applied = false;
   double time_scale = 1.0;  // derate target
+  // Taken before the class was committed: the response safe for every class still possible.
+  bool provisional = false;
+  FaultClass cls = FaultClass::kNone;  // the class it answers (kUndetermined if provisional)
 };
 
 struct Alert {
@@ -124,6 +164,12 @@ class Supervisor {
   void raise(Severity sev, int joint, FaultClass cls, int64_t k, double t, std::string text,
              Action response, bool applied);
   void respond(int joint, FaultClass cls, const ClassFit& fit, const JointSample& s);
+  void decide(int joint, const ClassFit& fit, const JointSample& s);
+  void commit(int joint, FaultClass cls, const ClassFit& fit, const JointSample& s, bool changed);
+  void provisional(int joint, const ClassFit& fit, const JointSample& s);
+  void watch(int joint, const JointSample& s);
+  void issue(const AccommodationCommand& next, int64_t k);
+  [[nodiscard]] std::string candidates_text(const ClassFit& fit) const;
   [[nodiscard]] double derate_scale(int joint, double tau_max) const;
 
   const RobotModel& model_;
@@ -134,6 +180,14 @@ class Supervisor {
   std::vector<FaultClass> pending_;
   std::vector<int> pending_count_;
   std::vector<bool> frozen_;
+  std::vector<int64_t> first_eval_k_;
+  std::vector<bool> provisional_taken_;
+  std::vector<uint32_t> candidate_set_;  // bit c: class c is a candidate
+  std::vector<bool> released_;
+  std::vector<double> q_released_;
+  std::vector<ClassFit> last_fit_;
+  int64_t stop_from_ = -1;  // step from which a stop is in force, or -1
+  int64_t rest_since_ = -1;  // step from which every joint has been at rest under the stop
   std::vector<Diagnosis> diagnoses_;
   std::vector<Response> responses_;
   std::vector<Alert> alerts_;

@@ -20,6 +20,7 @@
 #include "services/common/service.h"
 #include "services/rfdi/console.h"
 #include "services/rfdi/run.h"
+#include "services/rfdi/sweep.h"
 
 namespace {
 
@@ -126,6 +127,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> summary_reports;
   auto* summary = app.add_subcommand("summary", "Print a table of detection and identification results");
   summary->add_option("reports", summary_reports, "Report files (JSON)")->required();
+  rfdi::SweepFlags wf;
+  auto* sweep = rfdi::add_sweep_command(app, wf);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -140,5 +143,6 @@ int main(int argc, char** argv) {
   if (ack->parsed()) return rfdi::acknowledge_alert(cf);
   if (inject->parsed()) return rfdi::inject_fault(cf);
   if (summary->parsed()) return rfdi::print_summary(summary_reports);
+  if (sweep->parsed()) return rfdi::run_sweep(wf, argc, argv);
   return 2;
 }

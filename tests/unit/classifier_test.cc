@@ -17,7 +17,7 @@ ClassFit classify(Act act, double amp = 3.0, double noise = 0.05) {
   Classifier c(1, p);
   std::mt19937 rng(3);
   std::normal_distribution<double> n(0, noise);
-  c.on_detection(0, 0, 0.0);
+  c.on_detection(0, 0, 0.0, 0.0);
   Vec tau(1), z(1), q(1), dq(1);
   for (int64_t k = 0; k < 10000; ++k) {
     const double t = k * 1e-3;
