@@ -164,6 +164,8 @@ SystemParams ConfigBuilder::build() const {
   k.positive("detector.beta", de.beta());
   k.joints_positive("detector.mu", de.mu());
   k.range("detector.persistence", de.persistence(), 1, 1e6);
+  k.range("detector.isolation_window_s", de.isolation_window_s(), 0, 10);
+  k.range("detector.isolation_persistence_s", de.isolation_persistence_s(), 0, 1);
 
   const auto& id = c.identifier();
   k.require(id.method() != config::METHOD_UNSPECIFIED, "identifier.method",
@@ -294,6 +296,9 @@ SystemParams ConfigBuilder::build() const {
   s.detector.beta = de.beta();
   s.detector.mu = to_vec(de.mu());
   s.detector.persistence = de.persistence();
+  s.detector.isolation_window_steps = static_cast<int>(std::llround(de.isolation_window_s() / s.dt));
+  s.detector.isolation_persistence =
+      std::max(1, static_cast<int>(std::llround(de.isolation_persistence_s() / s.dt)));
 
   s.identifier.dt = s.dt;
   s.identifier.method = id.method() == config::MOMENTUM_OBSERVER
@@ -325,7 +330,7 @@ SystemParams ConfigBuilder::build() const {
   cf.locked_max_speed = cl.locked_max_speed();
   cf.locked_min_tau_std = cl.locked_min_tau_std();
   cf.locked_min_window_s = cl.locked_min_window_s();
-  cf.locked_onset_speed = cl.locked_onset_speed();
+
   cf.ramp_min_slope = cl.ramp_min_slope();
   cf.ramp_exclusion_z = cl.ramp_exclusion_z();
   cf.ramp_max_slope = cl.ramp_max_slope();
@@ -340,6 +345,11 @@ SystemParams ConfigBuilder::build() const {
       const double q = sen.ideal ? 0.0 : sen.quantum[i];
       const double noise = sen.ideal ? 0.0 : span * sen.noise_std[i];
       cf.locked_max_travel[i] = cl.locked_travel_counts() * q + noise + 1e-6;
+      // M11 = p1 + 2 p2 cos q2 >= p1 - 2 p2, M22 = p3 (eq. 26).
+      const double m_min = i == 0 ? s.model.p1 - 2 * s.model.p2 : s.model.p3;
+      cf.locked_onset_speed[i] =
+          std::max(cl.locked_onset_speed(),
+                   std::sqrt(8 * cf.locked_max_travel[i] * s.model.fs[i] / std::max(m_min, 1e-6)));
       // A still joint's velocity estimate dithers by more than the friction's smoothing speed,
       // so its estimated torque swings by a part of f_s: the tolerance floor.
       if (!sen.ideal) cf.noise_floor[i] = cl.noise_floor_fs_fraction() * s.model.fs[i];

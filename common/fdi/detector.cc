@@ -43,13 +43,17 @@ const DetectorResult& Detector::step(const JointSample& s) {
   r_.eps = x_;
   r_.eps.noalias() -= p_.alpha * M * s.dq;
   r_.k = s.k;
+  const bool after_other = last_detection_k_ >= 0 && s.k - last_detection_k_ <= p_.isolation_window_steps;
+  const int needed = after_other ? std::max(p_.persistence, p_.isolation_persistence) : p_.persistence;
+  bool any = false;
   for (int i = 0; i < n_; ++i) {
     const double e = std::abs(r_.eps[i]);
     r_.dead_zone[i] = e > p_.mu[i] ? e : 0.0;  // eq. (28)
     above_[i] = r_.dead_zone[i] > 0.0 ? above_[i] + 1 : 0;
-    r_.new_detection[i] = !r_.detected[i] && above_[i] >= p_.persistence;
-    if (r_.new_detection[i]) r_.detected[i] = true;
+    r_.new_detection[i] = !r_.detected[i] && above_[i] >= needed;
+    if (r_.new_detection[i]) r_.detected[i] = any = true;
   }
+  if (any) last_detection_k_ = s.k;
   return r_;
 }
 

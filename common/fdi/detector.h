@@ -14,7 +14,8 @@
 // discretization error is that of the linear interpolation, O(dt^2).
 //
 // Dead zone, eq. (28): D[eps_i] = |eps_i| if |eps_i| > mu_i, else 0. A joint is detected when
-// D[eps_i] > 0 for `persistence` consecutive samples; the detection is latched.
+// D[eps_i] > 0 for `persistence` consecutive samples (more just after another joint's detection:
+// see DetectorParams' isolation); the detection is latched.
 //
 // step() allocates nothing.
 #pragma once
@@ -30,6 +31,13 @@ struct DetectorParams {
   double beta = 150.0;
   Vec mu;              // N*m [per joint]
   int persistence = 1;
+  // Isolation: a joint that crosses its threshold within isolation_window_steps after another
+  // joint's detection is detected only once it has stayed above for isolation_persistence
+  // samples. A joint that stops dead (a lock) makes the others' velocities jump, which the
+  // filtered velocity estimate follows late, so their residuals spike for the filter's settling
+  // time; a fault of their own keeps them above. 0: off.
+  int isolation_window_steps = 0;
+  int isolation_persistence = 1;
 };
 
 struct DetectorResult {
@@ -59,6 +67,7 @@ class Detector {
   double a_, g0_, c0_, c1_;
   Vec x_, s_prev_;
   std::array<int, kMaxJoints> above_{};
+  int64_t last_detection_k_ = -1;
   DetectorResult r_;
 };
 

@@ -257,7 +257,7 @@ std::vector<SweepTarget> make_targets(const SweepStats& adv, const SweepStats& a
     candidates += app.by_class[fault_type_index(ty)].safe_candidates;
   }
   t.push_back(target("applied.safe_within_100ms",
-                     "applied: free-swinging and locked joints held within 100 ms of detection, %",
+                     "applied: free-swinging and locked joints held or braked within 100 ms of detection, %",
                      pct(safe, candidates), 100, false, rate(safe, candidates), candidates == 0));
   t.push_back(target("applied.staggered_second_classed",
                      "applied: staggered second faults moving at onset, detected and classed, %",
@@ -266,13 +266,13 @@ std::vector<SweepTarget> make_targets(const SweepStats& adv, const SweepStats& a
                      app.staggered_moving == 0));
   for (FaultType ty : {FaultType::kFreeSwinging, FaultType::kLocked, FaultType::kSaturated}) {
     const std::string name(fault_type_name(ty));
-    const Quantiles& q = adv.by_class[fault_type_index(ty)].delay_mu_ms;
+    const Quantiles& q = adv.by_class[fault_type_index(ty)].delay_mu_filtered_ms;
     const std::string n = " (n " + std::to_string(q.n) + ")";
     t.push_back(target("advisory.delay_mu_p50." + name,
-                       "advisory: " + name + " detection delay after |zeta| > mu, p50, ms", q.p50,
+                       "advisory: " + name + " detection delay after alpha |zeta| / beta > mu, p50, ms", q.p50,
                        20, true, fmt(q.p50, "%.0f ms") + n));
     t.push_back(target("advisory.delay_mu_p90." + name,
-                       "advisory: " + name + " detection delay after |zeta| > mu, p90, ms", q.p90,
+                       "advisory: " + name + " detection delay after alpha |zeta| / beta > mu, p90, ms", q.p90,
                        100, true, fmt(q.p90, "%.0f ms") + n));
   }
   auto rel = [](const Quantiles& q) {
@@ -386,7 +386,7 @@ void mode_md(std::string& md, int mode, const SweepSummary& s) {
       "\nPer class, ms p50 / p90 (n):\n\n"
       "| class | joints | detection delay from onset | from \\|ζ\\| > μ | from α\\|ζ\\|/β > μ | "
       "detection to final class | identification rel. RMS p90 |";
-  if (mode == 1) md += " held within 100 ms of detection |";
+  if (mode == 1) md += " held or braked within 100 ms of detection |";
   md += mode == 1 ? "\n|---|---|---|---|---|---|---|---|\n" : "\n|---|---|---|---|---|---|---|\n";
   for (int t = 0; t < 4; ++t) {
     const ClassStats& c = all.by_class[t];
@@ -548,7 +548,8 @@ bool CaseMeter::active(int joint, double t) const {
   return fault_of_[joint] >= 0 && t >= faults_[fault_of_[joint]].onset_s - half_dt_;
 }
 
-void CaseMeter::add(double t, const PlantTruth& truth, const DetectorResult& det) {
+void CaseMeter::add(double t, const PlantTruth& truth, const DetectorResult& det,
+                    const TorqueCommand& cmd) {
   const int n = static_cast<int>(mu_.size());
   for (int i = 0; i < n; ++i) {
     Joint& j = joints_[i];
@@ -570,7 +571,10 @@ void CaseMeter::add(double t, const PlantTruth& truth, const DetectorResult& det
         ++(other ? isolation_errors_ : false_alarms_);
       }
     }
-    if (!std::isnan(j.t_detect) && std::isnan(j.t_held) && truth.held[i]) j.t_held = t;
+    // Safe: held still (a lock or a brake) or its brake engaged by the command for this step.
+    if (!std::isnan(j.t_detect) && std::isnan(j.t_held) && (truth.held[i] || cmd.brake[i])) {
+      j.t_held = t;
+    }
   }
 }
 
@@ -627,7 +631,7 @@ CaseResult run_case(const SweepBase& base, const SweepCase& c) {
   const SystemParams p = case_params(base, c);
   Simulation sim(p);
   CaseMeter meter(c.faults, p.detector.mu, p.detector.alpha / p.detector.beta, p.dt);
-  sim.run([&meter](const StepView& v) { meter.add(v.sample.t, v.truth, v.detection); });
+  sim.run([&meter](const StepView& v) { meter.add(v.sample.t, v.truth, v.detection, v.command); });
   CaseResult r =
       make_result(c, meter, sim.supervisor().diagnoses(), sim.evaluator().identification());
   r.steps = sim.steps_done();

@@ -125,7 +125,7 @@ class CaseMeter {
   // alpha / beta (a constant zeta makes eps = gain * zeta), for t_exceed_filtered. Throws
   // std::invalid_argument on a fault on no joint (0 .. mu.size() - 1) or two faults on one.
   CaseMeter(std::vector<SweepFault> faults, const Vec& mu, double gain, double dt);
-  void add(double t, const PlantTruth& truth, const DetectorResult& det);
+  void add(double t, const PlantTruth& truth, const DetectorResult& det, const TorqueCommand& cmd);
 
   [[nodiscard]] const Joint& joint(int i) const { return joints_[i]; }
   // Detections on a joint without an active fault while another joint has one.

@@ -39,7 +39,7 @@ Classifier::Classifier(int dof, ClassifierParams params)
       q_at_detection_(dof, 0.0),
       dq_at_detection_(dof, 0.0),
       t_detection_(dof, 0.0),
-      speed_peak_(dof, 0.0),
+      history_(dof),
       paused_(dof, false) {
   for (auto& r : ring_) {
     r.t.resize(capacity_);
@@ -55,7 +55,22 @@ Classifier::Classifier(int dof, ClassifierParams params)
 void Classifier::on_detection(int joint, int64_t k, double q, double dq) {
   if (start_k_[joint] >= 0) return;
   q_at_detection_[joint] = q;
-  dq_at_detection_[joint] = std::max(std::abs(dq), speed_peak_[joint]);
+  // Walk back from the detection while the position stays within the travel limit of where it
+  // is now; the speed is that of the three samples before the freeze.
+  const double limit = p_.locked_max_travel[joint];
+  int frozen = 0;  // samples back from the newest that are within the limit
+  while (frozen < history_size_) {
+    const int idx = (history_head_ - 1 - frozen + 2 * kHistory) % kHistory;
+    if (std::abs(history_[joint][idx] - q) > limit) break;
+    ++frozen;
+  }
+  double speed = std::abs(dq);
+  if (frozen >= 1 && frozen + 3 <= history_size_) {
+    const int at_freeze = (history_head_ - frozen + 2 * kHistory) % kHistory;
+    const int before = (history_head_ - frozen - 3 + 2 * kHistory) % kHistory;
+    speed = std::abs(history_[joint][at_freeze] - history_[joint][before]) / (3 * p_.dt * p_.decimation);
+  }
+  dq_at_detection_[joint] = speed;
   t_detection_[joint] = k * p_.dt;
   start_k_[joint] = k + static_cast<int64_t>(std::llround(p_.settle_s / p_.dt));
 }
@@ -75,12 +90,12 @@ int64_t Classifier::first_evaluation_step(int joint) const {
 }
 
 void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& q,
-                     const Vec& dq) {
+                     const Vec& dq, bool signature_active) {
   if (k % p_.decimation != 0) return;
-  // Every joint's recent peak speed, halving every 0.1 s: the speed a joint had just before its
-  // detection, which the lagging velocity estimate no longer shows by then.
-  const double decay = std::exp2(-p_.dt * p_.decimation / 0.1);
-  for (int i = 0; i < n_; ++i) speed_peak_[i] = std::max(std::abs(dq[i]), speed_peak_[i] * decay);
+  for (int i = 0; i < n_; ++i) history_[i][history_head_] = q[i];
+  history_head_ = (history_head_ + 1) % kHistory;
+  history_size_ = std::min(history_size_ + 1, kHistory);
+  if (!signature_active) return;
   for (int i = 0; i < n_; ++i) {
     if (start_k_[i] < 0 || k < start_k_[i] || paused_[i]) continue;
     Ring& r = ring_[i];
@@ -250,7 +265,7 @@ ClassFit Classifier::evaluate(int joint) {
   fit.travel = q_max - q_min;
   // A joint moving at its detection that then stays still has stopped dead: a free-swinging or
   // ramp joint (no actuator torque at first) coasts on its momentum against friction instead.
-  const bool stopped_dead = std::abs(dq_at_detection_[joint]) >= p_.locked_onset_speed;
+  const bool stopped_dead = std::abs(dq_at_detection_[joint]) >= p_.locked_onset_speed[joint];
   const double travel_limit = p_.locked_max_travel[joint];
   // (The velocity estimate lags a sudden stop: a joint that stopped dead is judged by its
   // encoder alone.)

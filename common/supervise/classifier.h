@@ -76,9 +76,12 @@ struct ClassifierParams {
   double locked_min_tau_std = 0.1;
   // Per joint, rad: derived from the sensors by the configuration (quantum and noise).
   std::array<double, kMaxJoints> locked_max_travel{5e-4, 5e-4, 5e-4, 5e-4, 5e-4, 5e-4, 5e-4};
-  // |velocity estimate| at the detection, rad/s, above which a joint that then stays still has
-  // stopped dead: locked, decided after min_window_s instead of locked_min_window_s.
-  double locked_onset_speed = 0.1;
+  // Per joint, rad/s: a joint faster than this just before its detection that then stays still
+  // has stopped dead (locked, decided after min_window_s instead of locked_min_window_s). The
+  // configuration sets it to the speed from which a free joint, braked by its Coulomb friction
+  // alone, would coast four times the travel limit: sqrt(8 travel f_s / min M_ii). (The velocity
+  // estimate at the detection lags the joint's true speed: the margin covers it.)
+  std::array<double, kMaxJoints> locked_onset_speed{0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1};
   double locked_min_window_s = 0.7;
   double bic_penalty = 3.0;
   // Candidates (see evaluate()): the slowest ramp of interest, N*m/s. A window whose slope
@@ -113,10 +116,17 @@ class Classifier {
   Classifier(int dof, ClassifierParams params);
 
   // Joint i (0-based) was detected at step k: its window starts settle_s later.
+  // Its speed just before it stopped (if it has) is read from the encoder's recent history.
   void on_detection(int joint, int64_t k, double q, double dq);
-  // Sample k: tau over [k-1, k], the signature zeta^_tau at k, the measured velocity. Call it
-  // for every step, from before any detection (it keeps each joint's recent peak speed).
-  void add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& q, const Vec& dq);
+  // Sample k: tau over [k-1, k], the signature zeta^_tau at k (used only if signature_active),
+  // the measured position and velocity. Call it every step, before any detection too: the
+  // recent positions tell how fast a joint was moving before it stopped.
+  void add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& q, const Vec& dq,
+           bool signature_active = true);
+  // The speed, rad/s, of joint i over the last samples before its position froze at its
+  // detection (the encoder's, not the lagging velocity estimate); its |dq| if it had not frozen.
+  [[nodiscard]] double speed_before_stop(int joint) const { return dq_at_detection_[joint]; }
+  static constexpr int kHistory = 64;  // decimated samples of every joint's position
   // Tests every class on joint i's window. No allocation.
   [[nodiscard]] ClassFit evaluate(int joint);
   [[nodiscard]] bool armed(int joint) const { return start_k_[joint] >= 0; }
@@ -140,7 +150,8 @@ class Classifier {
   std::vector<double> q_at_detection_;
   std::vector<double> dq_at_detection_;
   std::vector<double> t_detection_;
-  std::vector<double> speed_peak_;
+  std::vector<std::array<double, kHistory>> history_;  // positions, ring
+  int history_head_ = 0, history_size_ = 0;
   std::vector<bool> paused_;
   std::vector<int> order_;  // workspace for the saturation fit
   std::vector<double> abs_tau_;

@@ -340,7 +340,8 @@ const SupervisorStep& Supervisor::step(const JointSample& s, const DetectorResul
           format("joint %d: fault detected, |eps| = %.4f N*m", i + 1, det.dead_zone[i]),
           Action::kNone, false);
   }
-  classifier_.add(s.k, s.tau_applied, sig.active ? sig.zeta_tau : s.tau_applied, s.q, s.dq);
+  classifier_.add(s.k, s.tau_applied, sig.active ? sig.zeta_tau : s.tau_applied, s.q, s.dq,
+                  sig.active);
 
   // The arm at rest under a stop: release the braked, undetermined joints, then watch them.
   if (stop_from_ >= 0 && s.k >= stop_from_ + std::llround(p_.stop_time_s / p_.dt)) {

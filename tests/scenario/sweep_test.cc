@@ -156,6 +156,7 @@ TEST(ClassHistory, CountsChangesOnlyBetweenCommittedDiagnoses) {
 struct Step {
   PlantTruth truth;
   DetectorResult det;
+  TorqueCommand cmd;
   Step() {
     truth.zeta = truth.dq = Vec::Zero(2);
     det.eps = Vec::Zero(2);
@@ -183,13 +184,14 @@ TEST(CaseMeter, DelaysIsolationErrorsAndFalseAlarms) {
     if (k == 1060) s.det.new_detection[0] = true;  // the fault
     if (k == 1100) s.det.new_detection[1] = true;  // joint 0's fault active: isolation error
     s.truth.held[0] = k >= 1090;
-    m.add(t, s.truth, s.det);
+    s.cmd.brake[0] = k >= 1080;  // braked (engaged) before it is held
+    m.add(t, s.truth, s.det, s.cmd);
   }
   const CaseMeter::Joint& j = m.joint(0);
   EXPECT_NEAR(j.t_exceed, 1.05, 1e-9);
   EXPECT_NEAR(j.t_exceed_filtered, 1.055, 1e-9);
   EXPECT_NEAR(j.t_detect, 1.06, 1e-9);
-  EXPECT_NEAR(j.t_held, 1.09, 1e-9);
+  EXPECT_NEAR(j.t_held, 1.08, 1e-9);
   EXPECT_TRUE(j.moving_at_onset);
   EXPECT_FALSE(j.held_at_onset);
   EXPECT_EQ(m.false_alarms(), 1);
@@ -214,7 +216,7 @@ TEST(CaseMeter, DelaysIsolationErrorsAndFalseAlarms) {
   EXPECT_NEAR(jr.delay_ms, 60.0, 1e-6);
   EXPECT_NEAR(jr.delay_mu_ms, 10.0, 1e-6);
   EXPECT_NEAR(jr.delay_mu_filtered_ms, 5.0, 1e-6);
-  EXPECT_NEAR(jr.safe_ms, 30.0, 1e-6);
+  EXPECT_NEAR(jr.safe_ms, 20.0, 1e-6);
   EXPECT_NEAR(jr.time_to_final_ms, 440.0, 1e-6);
   EXPECT_TRUE(jr.final_right());
   EXPECT_NEAR(jr.fit_rel_error, 0.05, 1e-12);
