@@ -349,7 +349,7 @@ SystemParams ConfigBuilder::build() const {
       const double m_min = i == 0 ? s.model.p1 - 2 * s.model.p2 : s.model.p3;
       cf.locked_onset_speed[i] =
           std::max(cl.locked_onset_speed(),
-                   std::sqrt(8 * cf.locked_max_travel[i] * s.model.fs[i] / std::max(m_min, 1e-6)));
+                   std::sqrt(16 * cf.locked_max_travel[i] * s.model.fs[i] / std::max(m_min, 1e-6)));
       // A still joint's velocity estimate dithers by more than the friction's smoothing speed,
       // so its estimated torque swings by a part of f_s: the tolerance floor.
       if (!sen.ideal) cf.noise_floor[i] = cl.noise_floor_fs_fraction() * s.model.fs[i];
@@ -365,6 +365,8 @@ SystemParams ConfigBuilder::build() const {
   sp.release_after_s = su.release_after_s();
   sp.rest_speed = su.rest_speed();
   sp.stop_time_s = co.stop_time_s();
+  sp.coulomb_smoothing = s.model_coulomb_smoothing;
+  sp.ramp_min_slope = cl.ramp_min_slope();
   cf.bic_penalty = cl.bic_penalty();
   for (auto& r : sp.rules) r = ResponseRule{Action::kControlledStop, Severity::kCritical};
   for (const auto& r : su.responses()) {

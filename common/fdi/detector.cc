@@ -49,7 +49,10 @@ const DetectorResult& Detector::step(const JointSample& s) {
   for (int i = 0; i < n_; ++i) {
     const double e = std::abs(r_.eps[i]);
     r_.dead_zone[i] = e > p_.mu[i] ? e : 0.0;  // eq. (28)
-    above_[i] = r_.dead_zone[i] > 0.0 ? above_[i] + 1 : 0;
+    // Consecutive samples above the threshold, of one sign (a velocity-lag transient rings).
+    const int sign = r_.eps[i] > 0 ? 1 : -1;
+    above_[i] = r_.dead_zone[i] > 0.0 ? (sign == above_sign_[i] ? above_[i] + 1 : 1) : 0;
+    above_sign_[i] = sign;
     r_.new_detection[i] = !r_.detected[i] && above_[i] >= needed;
     if (r_.new_detection[i]) r_.detected[i] = any = true;
   }

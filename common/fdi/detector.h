@@ -33,9 +33,9 @@ struct DetectorParams {
   int persistence = 1;
   // Isolation: a joint that crosses its threshold within isolation_window_steps after another
   // joint's detection is detected only once it has stayed above for isolation_persistence
-  // samples. A joint that stops dead (a lock) makes the others' velocities jump, which the
-  // filtered velocity estimate follows late, so their residuals spike for the filter's settling
-  // time; a fault of their own keeps them above. 0: off.
+  // samples of one sign. A joint that stops dead (a lock) makes the others' velocities jump, which
+  // the filtered velocity estimate follows late, so their residuals ring for the filter's
+  // settling time, each lobe shorter than that; a fault of their own keeps them above. 0: off.
   int isolation_window_steps = 0;
   int isolation_persistence = 1;
 };
@@ -66,7 +66,7 @@ class Detector {
   bool started_ = false;
   double a_, g0_, c0_, c1_;
   Vec x_, s_prev_;
-  std::array<int, kMaxJoints> above_{};
+  std::array<int, kMaxJoints> above_{}, above_sign_{};
   int64_t last_detection_k_ = -1;
   DetectorResult r_;
 };

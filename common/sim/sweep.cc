@@ -151,6 +151,10 @@ struct Acc {
     }
     for (const JointResult& j : r.joints) {
       if (!j.faulty) continue;
+      if (!j.detectable) {
+        ++s.undetectable_joints;
+        continue;
+      }
       const int row = fault_type_index(j.fault.type);
       ++s.faulty_joints;
       ++s.final_confusion[row][confusion_column(j.final_class)];
@@ -328,6 +332,7 @@ Json stats_json(const SweepStats& s) {
   return {{"runs", s.runs},
           {"fault_free_runs", s.fault_free_runs},
           {"faulty_joints", s.faulty_joints},
+          {"undetectable_joints", s.undetectable_joints},
           {"final_class_right_pct", jnum(s.final_right_pct())},
           {"first_committed_right_pct", jnum(s.first_right_pct())},
           {"class_changes", {{"mean", jnum(s.changes_mean)}, {"max", s.changes_max}}},
@@ -365,12 +370,13 @@ void mode_md(std::string& md, int mode, const SweepSummary& s) {
   const SweepStats& all = s.modes[mode];
   md += std::string("\n## ") + (mode == 0 ? "Advisory" : "Applied") + "\n\n";
   md +=
-      "| condition | runs | faulty joints | final class right | first committed right | "
-      "class changes mean / max | isolation errors | false alarms | in fault-free runs |\n"
-      "|---|---|---|---|---|---|---|---|---|\n";
+      "| condition | runs | faulty joints | never detectable | final class right | "
+      "first committed right | class changes mean / max | isolation errors | false alarms | "
+      "in fault-free runs |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n";
   auto row = [&md](const std::string& name, const SweepStats& x) {
     md += "| " + name + " | " + std::to_string(x.runs) + " | " + std::to_string(x.faulty_joints) +
-          " | " + fmt(x.final_right_pct(), "%.1f %%") + " | " +
+          " | " + std::to_string(x.undetectable_joints) + " | " + fmt(x.final_right_pct(), "%.1f %%") + " | " +
           fmt(x.first_right_pct(), "%.1f %%") + " | " + fmt(x.changes_mean, "%.3f") + " / " +
           std::to_string(x.changes_max) + " | " + std::to_string(x.isolation_errors) + " | " +
           std::to_string(x.false_alarms) + " | " + std::to_string(x.fault_free_false_alarms) +
@@ -599,6 +605,7 @@ CaseResult make_result(const SweepCase& c, const CaseMeter& meter,
     j.moving_at_onset = m.moving_at_onset;
     j.held_at_onset = m.held_at_onset;
     j.detected = !std::isnan(m.t_detect);
+    j.detectable = !std::isnan(m.t_exceed_filtered);
     j.t_detect_s = m.t_detect;
     j.delay_ms = (m.t_detect - fault.onset_s) * 1e3;
     j.delay_mu_ms = (m.t_detect - m.t_exceed) * 1e3;
@@ -702,7 +709,8 @@ std::string cases_csv(const std::vector<SweepCase>& cases, const std::vector<Cas
       "delay_ms",        "delay_mu_ms",      "delay_mu_filtered_ms",
       "first_class",     "t_first_s",        "final_class",
       "class_changes",   "time_to_final_ms", "fit",
-      "fit_rel_error",   "ident_rel_rms",    "safe_ms"};
+      "fit_rel_error",   "ident_rel_rms",    "safe_ms",
+      "detectable"};
   for (int j = 1; j <= kSweepJoints; ++j) {
     for (const char* c : kJointColumns) out += ",j" + std::to_string(j) + "_" + c;
   }
@@ -736,7 +744,7 @@ std::string cases_csv(const std::vector<SweepCase>& cases, const std::vector<Cas
              std::string(fault_class_name(j.first_class)) + "," + g(j.t_first_s) + "," +
              std::string(fault_class_name(j.final_class)) + "," + std::to_string(j.class_changes) +
              "," + g(j.time_to_final_ms) + "," + g(j.fit) + "," + g(j.fit_rel_error) + "," +
-             g(j.ident_rel_rms) + "," + g(j.safe_ms);
+             g(j.ident_rel_rms) + "," + g(j.safe_ms) + "," + b(j.detectable);
     }
     out += "," + std::to_string(r.isolation_errors) + "," + std::to_string(r.false_alarms) + "," +
            std::to_string(r.steps);

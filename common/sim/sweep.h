@@ -147,6 +147,9 @@ class CaseMeter {
 // What one case measured on one joint; meaningful only when `faulty`.
 struct JointResult {
   bool faulty = false;
+  // The fault ever made alpha |zeta| / beta exceed mu (without that no detector could see it:
+  // e.g. a saturation that never bites, a fault on a joint held at rest).
+  bool detectable = false;
   SweepFault fault;
   bool second = false;  // the later fault of a staggered double
   bool moving_at_onset = false, held_at_onset = false;
@@ -211,7 +214,9 @@ struct ClassStats {
 
 // The figures of a set of cases (one mode, one or every condition).
 struct SweepStats {
-  int runs = 0, fault_free_runs = 0, faulty_joints = 0;
+  // faulty_joints: those whose fault was ever detectable (JointResult::detectable); the rates
+  // are over them. undetectable_joints: the others, counted apart.
+  int runs = 0, fault_free_runs = 0, faulty_joints = 0, undetectable_joints = 0;
   Confusion final_confusion{}, first_confusion{};
   int final_right = 0, first_right = 0;
   double changes_mean = kNoValue;

@@ -187,8 +187,15 @@ ClassFit Classifier::evaluate(int joint) {
       std::abs(at_detection) <= std::max(p_.abs_tolerance, 3.0 * se_line) +
                                     std::min(std::abs(b), p_.ramp_max_slope) *
                                         p_.ramp_max_onset_lead_s;
-  const bool ramp_ok = fit.t_stat >= p_.ramp_min_t_stat &&
+  // A ramp of interest is no steeper than ramp_max_slope: a short window's steep line is a step.
+  const bool line_ok = std::abs(b) <= p_.ramp_max_slope && fit.t_stat >= p_.ramp_min_t_stat &&
                        std::abs(b) * fit.window_s >= p_.abs_tolerance && starts_near_zero;
+  const double rms_ray = std::sqrt(sres_ray / n);
+  const double t_end = at(r.t, n - 1);
+  const bool ray_ok = std::isfinite(se_ray) && std::abs(g_ray) <= p_.ramp_max_slope &&
+                      std::abs(g_ray) >= p_.ramp_min_t_stat * se_ray &&
+                      std::abs(g_ray) * (t_end - t_detection_[joint]) >= p_.abs_tolerance;
+  const bool ramp_ok = line_ok || ray_ok;
 
   // Saturation: minimize sum (act - clamp(tau, +-m))^2 over m. With the samples sorted by |tau|,
   // for m between two consecutive |tau| the samples below contribute (act - tau)^2 and those above
@@ -250,7 +257,17 @@ ClassFit Classifier::evaluate(int joint) {
     return n_eff * std::log(std::max(rms * rms, 1e-12)) + p_.bic_penalty * k * std::log(n_eff);
   };
   const double s_free = bic(fit.rms_free, 0);
-  const double s_ramp = ramp_ok ? bic(fit.rms_ramp, 2) : INFINITY;
+  // The ramp: the free line (2 parameters) or the ray from the detection (1), whichever scores.
+  const double s_line = line_ok ? bic(fit.rms_ramp, 2) : INFINITY;
+  const double s_ray = ray_ok ? bic(rms_ray, 1) : INFINITY;
+  const double s_ramp = std::min(s_line, s_ray);
+  if (s_ray < s_line) {
+    fit.rms_ramp = rms_ray;
+    if (!line_ok) {
+      fit.slope = g_ray;
+      fit.ramp_start = t_detection_[joint];
+    }
+  }
   const double s_sat = sat_ok ? bic(fit.rms_saturated, 1) : INFINITY;
   fit.bic_free = s_free;
   fit.bic_ramp = s_ramp;
@@ -271,8 +288,8 @@ ClassFit Classifier::evaluate(int joint) {
   // encoder alone.)
   const bool still = fit.window_s + 1e-9 >= (stopped_dead ? p_.min_window_s : p_.locked_min_window_s) &&
                      fit.travel <= travel_limit &&
-                     (stopped_dead || max_dq <= p_.locked_max_speed) &&
-                     tau_std >= p_.locked_min_tau_std;
+                     (stopped_dead || (max_dq <= p_.locked_max_speed &&
+                                       tau_std >= p_.locked_min_tau_std));
   const double best_bic = std::min({s_free, s_ramp, s_sat});
   const double best_rms = best_bic == s_free ? fit.rms_free
                           : best_bic == s_ramp ? fit.rms_ramp
@@ -296,9 +313,10 @@ ClassFit Classifier::evaluate(int joint) {
     const double z = std::isfinite(se_r) && se_r > 0 ? gap / se_r : 0.0;
     l_ramp = excluded || !starts_near_zero ? kOut : -0.5 * z * z;
   }
-  // A saturation seen on one side only stays possible but never leads a possible ramp.
+  // A saturation seen on one side only is a constant torque, which a resolved ramp's stretch
+  // also is: it stays possible but does not lead that ramp.
   double l_sat = rel(s_sat);
-  if (!sat_shape && l_ramp > kOut) l_sat = std::min(l_sat, l_ramp);
+  if (!sat_shape && ramp_ok) l_sat = std::min(l_sat, l_ramp);
   const double l_best = std::max({0.0, l_ramp, l_sat});
   lw[static_cast<int>(FaultClass::kFreeSwinging)] = 0.0;
   lw[static_cast<int>(FaultClass::kRamp)] = l_ramp;

@@ -61,8 +61,8 @@ using ClassProbabilities = std::array<double, kFaultClassCount>;
 
 struct ClassifierParams {
   double dt = 0.001;
-  double settle_s = 0.25;
-  double min_window_s = 0.25;
+  double settle_s = 0.03;
+  double min_window_s = 0.04;
   double max_window_s = 30.0;
   int decimation = 10;
   double abs_tolerance = 0.1;

@@ -54,6 +54,7 @@ Supervisor::Supervisor(const RobotModel& model, SupervisorParams params)
       candidate_set_(n_, 0),
       released_(n_, false),
       q_released_(n_, 0.0),
+      still_until_k_(n_, -1),
       last_fit_(n_) {
   for (int i = 0; i < n_; ++i) current_[i].joint = i;
   diagnoses_.reserve(64);
@@ -314,16 +315,41 @@ void Supervisor::decide(int joint, const ClassFit& fit, const JointSample& s) {
   }
 }
 
-// A released, undetermined joint: braked again, and the ramp committed, the moment it moves.
+// The step by which a ramp of ramp_min_slope, begun at the joint's detection, would have moved
+// the joint released at `from_k` by watch_travel under the model's friction.
+int64_t Supervisor::creep_step(int joint, int64_t from_k) const {
+  const double fs = model_.coulomb()[joint], vs = p_.coulomb_smoothing, h = 0.01;
+  const double t_det = first_eval_k_[joint] * p_.dt;  // within 0.1 s of the detection
+  double t = from_k * p_.dt, travel = 0;
+  for (int i = 0; i < 100000 && travel < p_.watch_travel[joint]; ++i, t += h) {
+    const double tau = p_.ramp_min_slope * std::max(0.0, t - t_det);
+    if (tau >= fs) break;  // it then accelerates: the remaining travel takes a moment
+    travel += vs > 0 ? vs * std::atanh(tau / fs) * h : 0.0;
+  }
+  return static_cast<int64_t>(std::llround(t / p_.dt)) + std::llround(0.5 / p_.dt);
+}
+
+// A released, undetermined joint: braked again, and the ramp committed, the moment it moves;
+// free-swinging committed once it has stayed still longer than a ramp would allow.
 void Supervisor::watch(int joint, const JointSample& s) {
-  if (std::abs(s.q[joint] - q_released_[joint]) <= p_.watch_travel[joint]) return;
+  if (std::abs(s.q[joint] - q_released_[joint]) <= p_.watch_travel[joint]) {
+    if (s.k < still_until_k_[joint]) return;
+    released_[joint] = false;
+    ClassFit fit = last_fit_[joint];
+    fit.candidates.fill(0.0);
+    fit.candidates[static_cast<int>(FaultClass::kFreeSwinging)] = 1.0;
+    fit.confidence = 1.0;
+    fit.slope = fit.ramp_start = fit.tau_max = 0.0;
+    commit(joint, FaultClass::kFreeSwinging, fit, s, true);
+    return;
+  }
   released_[joint] = false;
   ClassFit fit = last_fit_[joint];
   fit.candidates.fill(0.0);
   fit.candidates[static_cast<int>(FaultClass::kRamp)] = 1.0;
   fit.confidence = 1.0;
-  fit.slope = fit.line_slope;
-  fit.ramp_start = fit.line_start;
+  // Its slope is not measured while it is held (the window is paused): 0, "not measured".
+  fit.slope = fit.ramp_start = 0.0;
   commit(joint, FaultClass::kRamp, fit, s, true);
 }
 
@@ -372,9 +398,9 @@ const SupervisorStep& Supervisor::step(const JointSample& s, const DetectorResul
     r.cls = FaultClass::kUndetermined;
     responses_.push_back(r);
     issue(next, s.k);
-    classifier_.resume(i, r.apply_step);
     released_[i] = true;
     q_released_[i] = s.q[i];
+    still_until_k_[i] = creep_step(i, r.apply_step);
     raise(Severity::kInfo, i, FaultClass::kUndetermined, s.k, s.t,
           format("joint %d: arm at rest; brake released at zero command, braked again if it "
                  "moves", i + 1),

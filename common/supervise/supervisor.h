@@ -14,8 +14,10 @@
 // the class is committed, the class's own response from the table. A braked joint's signature
 // shows the brake, not the actuator, so the classifier ignores it while braked; with
 // release_watch an applied, braked, undetermined joint is released at zero command once the arm
-// is at rest and braked again if it moves: the ramp (its actuator pushes) is then committed, a
-// free-swinging or locked joint stays still and its window grows until the ramp is excluded.
+// is at rest and braked again if it moves: the ramp (its actuator pushes) is then committed; a
+// joint that stays still longer than the slowest ramp of interest would take to move it is
+// committed free-swinging (see SupervisorParams::coulomb_smoothing). A released joint at rest
+// shows no torque (friction takes it), so the classifier does not take its samples.
 //
 // With apply_responses the responses become AccommodationCommands that take effect at the
 // declared step k + L (L = latency_steps), which is what lets sim and lockstep agree bit for bit;
@@ -77,6 +79,13 @@ struct SupervisorParams {
   double rest_speed = 0.01;
   std::array<double, kMaxJoints> watch_travel{2e-3, 2e-3, 2e-3, 2e-3, 2e-3, 2e-3, 2e-3};
   double stop_time_s = 1.0;  // the controller's, to know when the arm is at rest
+  // The model's Coulomb smoothing speed v_s (0: sgn) and the slowest ramp of interest: a released
+  // joint at rest shows no torque below f_s (friction takes it), only motion: a ramp of slope
+  // ramp_min_slope from the detection on creeps at v_s atanh(tau / f_s) under the model's
+  // friction (with sgn friction it moves once tau > f_s). Free-swinging is committed when the
+  // joint has stayed still longer than such a ramp would need to travel watch_travel.
+  double coulomb_smoothing = 0.0;
+  double ramp_min_slope = 0.02;
   ClassifierParams classifier;
   // Indexed by FaultClass.
   std::array<ResponseRule, kFaultClassCount> rules{};
@@ -185,6 +194,8 @@ class Supervisor {
   std::vector<uint32_t> candidate_set_;  // bit c: class c is a candidate
   std::vector<bool> released_;
   std::vector<double> q_released_;
+  std::vector<int64_t> still_until_k_;  // released: free-swinging committed at this step if still
+  [[nodiscard]] int64_t creep_step(int joint, int64_t from_k) const;
   std::vector<ClassFit> last_fit_;
   int64_t stop_from_ = -1;  // step from which a stop is in force, or -1
   int64_t rest_since_ = -1;  // step from which every joint has been at rest under the stop

@@ -90,14 +90,36 @@ TEST(SimultaneousFaults, BothJointsClassedCorrectly) {
   EXPECT_EQ(last[2], "locked");
 }
 
-TEST(Accommodation, DerateThenBrakeAndStop) {
+// Staged: joint 1's saturation is committed at once (the clamp shows) and derated; joint 2's
+// free swing is braked provisionally within 100 ms (free-swinging or ramp), released at zero
+// command once the arm is at rest, and committed free-swinging (braked again) when it has
+// stayed still longer than the slowest ramp would allow.
+TEST(Accommodation, DerateThenProvisionalBrakeReleaseWatchAndCommit) {
   const Json r = run(load("accommodation"));
-  ASSERT_EQ(r["responses"].size(), 2u) << r["responses"].dump();
-  EXPECT_EQ(r["responses"][0]["action"], "derate");
-  EXPECT_LT(r["responses"][0]["time_scale"].get<double>(), 1.0);
-  EXPECT_EQ(r["responses"][1]["action"], "brake_hold");
-  for (const auto& x : r["responses"]) EXPECT_TRUE(x["applied"].get<bool>());
-  ASSERT_EQ(r["response_outcomes"].size(), 2u);
+  ASSERT_EQ(r["responses"].size(), 4u) << r["responses"].dump();
+  const Json& x = r["responses"];
+  EXPECT_EQ(x[0]["action"], "derate");
+  EXPECT_FALSE(x[0]["provisional"].get<bool>());
+  EXPECT_LT(x[0]["time_scale"].get<double>(), 1.0);
+  EXPECT_EQ(x[1]["action"], "brake_hold");
+  EXPECT_TRUE(x[1]["provisional"].get<bool>());
+  double detected_2 = -1;
+  for (const auto& d : r["detections"]) {
+    if (d["joint"] == 2) detected_2 = d["t_s"];
+  }
+  ASSERT_GT(detected_2, 0) << r["detections"].dump();
+  EXPECT_LE(x[1]["effective_step"].get<double>() * 1e-3 - detected_2, 0.1);
+  EXPECT_EQ(x[2]["action"], "release_watch");
+  EXPECT_EQ(x[3]["action"], "brake_hold");
+  EXPECT_FALSE(x[3]["provisional"].get<bool>());
+  for (const auto& e : x) EXPECT_TRUE(e["applied"].get<bool>());
+  Json last_2;
+  for (const auto& d : r["diagnoses"]) {
+    if (d["joint"] == 2) last_2 = d;
+  }
+  EXPECT_EQ(last_2["class"], "free_swinging") << last_2.dump();
+  EXPECT_TRUE(last_2["committed"].get<bool>());
+  ASSERT_EQ(r["response_outcomes"].size(), 4u);
   const Json& stop = r["response_outcomes"][1];
   ASSERT_TRUE(stop["time_to_rest_s"].is_number()) << stop.dump();
   EXPECT_LT(stop["time_to_rest_s"].get<double>(), 3.0);

@@ -1,25 +1,30 @@
 // The classifier on synthetic signatures whose class is known by construction.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
+#include "common/config/config.h"
 #include "common/supervise/classifier.h"
 
 namespace rfdi {
 namespace {
 
+// The configured classifier (deploy/config/defaults.pbtxt, its sensor-derived limits included).
+ClassifierParams defaults() { return ConfigBuilder().build().supervisor.classifier; }
+
 // Feeds 10 s of samples: tau a sinusoid of amplitude `amp`, the signature such that
 // tau - zeta_tau = act(t, tau) + noise, the joint moving.
 template <typename Act>
-ClassFit classify(Act act, double amp = 3.0, double noise = 0.05) {
-  ClassifierParams p;
+ClassFit classify(Act act, double amp = 3.0, double noise = 0.05, int64_t steps = 10000) {
+  const ClassifierParams p = defaults();
   Classifier c(1, p);
   std::mt19937 rng(3);
   std::normal_distribution<double> n(0, noise);
   c.on_detection(0, 0, 0.0, 0.0);
   Vec tau(1), z(1), q(1), dq(1);
-  for (int64_t k = 0; k < 10000; ++k) {
+  for (int64_t k = 0; k < steps; ++k) {
     const double t = k * 1e-3;
     tau[0] = amp * std::sin(2 * t);
     z[0] = tau[0] - act(t, tau[0]) - n(rng);
@@ -50,6 +55,93 @@ TEST(Classifier, SaturatedWithItsLimit) {
 TEST(Classifier, UnknownWhenNothingFits) {
   const ClassFit f = classify([](double t, double) { return 2.0 * std::sin(7 * t); });
   EXPECT_EQ(f.cls, FaultClass::kUnknown);
+}
+
+double p(const ClassFit& f, FaultClass c) { return f.candidates[static_cast<int>(c)]; }
+
+TEST(Candidates, SumToOneAndNameTheLeader) {
+  for (const ClassFit& f : {classify([](double, double) { return 0.0; }),
+                            classify([](double t, double) { return 0.1 * t; }),
+                            classify([](double, double tau) { return std::clamp(tau, -1.2, 1.2); })}) {
+    double sum = 0;
+    for (double x : f.candidates) sum += x;
+    EXPECT_NEAR(sum, 1.0, 1e-12);
+    EXPECT_DOUBLE_EQ(f.confidence, p(f, f.cls));
+    for (double x : f.candidates) EXPECT_LE(x, f.confidence);
+  }
+}
+
+// Right after a ramp's onset its torque is still ~0: the window cannot tell it from a
+// free-swinging joint, and both stay candidates; over a long window of zero torque the ray's
+// slope interval falls below ramp_min_slope and the ramp is excluded.
+TEST(Candidates, AnUnresolvedRampStaysPossibleUntilItsSlopeIsExcluded) {
+  const auto zero = [](double, double) { return 0.0; };
+  const ClassFit early = classify(zero, 3.0, 0.3, 150);  // 0.12 s of window
+  EXPECT_GT(p(early, FaultClass::kRamp), 0.3);
+  EXPECT_GT(p(early, FaultClass::kFreeSwinging), 0.3);
+  const ClassFit late = classify(zero, 3.0, 0.3, 10000);
+  EXPECT_EQ(late.cls, FaultClass::kFreeSwinging);
+  EXPECT_EQ(p(late, FaultClass::kRamp), 0.0);
+  EXPECT_GT(late.confidence, 0.99);
+}
+
+TEST(Candidates, ASaturationThatShowsItsClampExcludesFreeSwingingAndRamp) {
+  const ClassFit f = classify([](double, double tau) { return std::clamp(tau, -1.2, 1.2); });
+  EXPECT_GT(p(f, FaultClass::kSaturated), 0.999);
+  EXPECT_LT(p(f, FaultClass::kFreeSwinging), 1e-3);
+}
+
+// The tie rule: of equally probable classes the one whose response is the more cautious leads.
+TEST(Candidates, ATrueTieGoesToTheMoreCautiousClass) {
+  EXPECT_GT(tie_rank(FaultClass::kRamp), tie_rank(FaultClass::kFreeSwinging));
+  EXPECT_GT(tie_rank(FaultClass::kFreeSwinging), tie_rank(FaultClass::kUnknown));
+  EXPECT_GT(tie_rank(FaultClass::kUnknown), tie_rank(FaultClass::kLocked));
+  EXPECT_GT(tie_rank(FaultClass::kLocked), tie_rank(FaultClass::kSaturated));
+  // A joint that was at rest when it stopped answering and stays still while it takes torque:
+  // a lock holds it, or friction holds a free-swinging joint or a ramp not yet resolved. The
+  // three are exactly as likely, and the ramp (cut the actuator, brake, stop) leads.
+  ClassifierParams prm = defaults();
+  Classifier c(1, prm);
+  Vec tau(1), z(1), q(1), dq(1);
+  q[0] = 0.3;
+  dq[0] = 0.0;
+  for (int64_t k = 0; k < 1000; ++k) {  // a window past locked_min_window_s
+    tau[0] = 3 * std::sin(0.02 * k);
+    z[0] = tau[0] - 1.5 * std::sin(0.013 * k);  // well over the tolerance's noise floor
+    if (k == 0) c.on_detection(0, k, q[0], dq[0]);
+    c.add(k, tau, z, q, dq);
+  }
+  const ClassFit f = c.evaluate(0);
+  ASSERT_NE(f.cls, FaultClass::kNone);
+  EXPECT_GT(p(f, FaultClass::kLocked), 0.0);
+  EXPECT_DOUBLE_EQ(p(f, FaultClass::kLocked), p(f, FaultClass::kFreeSwinging));
+  EXPECT_DOUBLE_EQ(p(f, FaultClass::kRamp), p(f, FaultClass::kFreeSwinging));
+  EXPECT_EQ(f.cls, FaultClass::kRamp);
+}
+
+// A joint that was moving and stopped dead is locked after min_window_s; one that was moving
+// but goes on moving is not.
+TEST(Candidates, AJointThatStopsDeadIsLocked) {
+  ClassifierParams prm = defaults();
+  prm.locked_max_travel.fill(1e-4);
+  prm.locked_onset_speed.fill(0.1);
+  Classifier c(1, prm);
+  Vec tau(1), z(1), q(1), dq(1);
+  double qk = 0;
+  for (int64_t k = 0; k < 400; ++k) {
+    const bool locked = k >= 200;
+    if (!locked) qk += 0.5 * 1e-3;  // 0.5 rad/s, then stopped dead
+    tau[0] = 3 * std::sin(0.02 * k);
+    z[0] = locked ? tau[0] - 0.8 * std::sin(0.01 * k) : 0.0;  // the lock takes coupling torque
+    q[0] = qk;
+    dq[0] = locked ? 0.5 * std::exp(-(k - 200) / 30.0) : 0.5;  // the filtered estimate lags
+    if (k == 205) c.on_detection(0, k, q[0], dq[0]);
+    c.add(k, tau, z, q, dq, k >= 205);
+  }
+  EXPECT_GT(c.speed_before_stop(0), 0.4);
+  const ClassFit f = c.evaluate(0);
+  EXPECT_EQ(f.cls, FaultClass::kLocked);
+  EXPECT_DOUBLE_EQ(p(f, FaultClass::kFreeSwinging), 0.0);
 }
 
 }  // namespace
