@@ -12,6 +12,7 @@ include(GoogleTest)
 
 rfdi_test(model_test SOURCES unit/model_test.cc LIBS rfdi_model)
 rfdi_test(core_test SOURCES unit/classifier_test.cc unit/config_test.cc unit/evaluator_test.cc
+          unit/supervisor_test.cc
           LIBS rfdi_config rfdi_sim)
 rfdi_test(no_alloc_test SOURCES unit/no_alloc_test.cc LIBS rfdi_config rfdi_sim)
 rfdi_test(plant_test SOURCES unit/plant_test.cc LIBS rfdi_config rfdi_sim)

@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <map>
+#include <string>
+#include <vector>
 
 #include "common/config/config.h"
 #include "common/report/report.h"
@@ -127,6 +129,60 @@ TEST(Accommodation, DerateThenProvisionalBrakeReleaseWatchAndCommit) {
   ASSERT_EQ(r["response_outcomes"][0]["healthy_joints"].size(), 1u);
   EXPECT_LT(r["response_outcomes"][0]["healthy_joints"][0]["tracking_rms_error_rad"].get<double>(),
             0.05);
+}
+
+// Isolation: joint 1 locking at full speed (1.6 rad/s: the trajectory at twice the seed's
+// frequency) makes joint 2's velocity jump, which its filtered estimate follows late; only joint 1
+// is flagged, and it is locked.
+TEST(Isolation, AJointLockingAtFullSpeedFlagsOnlyItself) {
+  for (const double onset : {6.283, 9.425, 12.566}) {  // where dq_d,1 = 1.6 cos(2t) peaks
+    ConfigBuilder b;
+    b.add_file("deploy/scenarios/fault_free.pbtxt");
+    b.set("controller.frequency=2");
+    b.set("plant.dq0=1.6,1.6");
+    b.set("run.duration_s=" + std::to_string(onset + 6));
+    b.add_fault("joint=1,type=locked,onset=" + std::to_string(onset));
+    const SystemParams p = b.build();
+    Simulation sim(p);
+    double speed_at_onset = 0;
+    sim.run([&](const StepView& v) {
+      if (std::abs(v.sample.t - (onset - 0.001)) < 1e-9) speed_at_onset = std::abs(v.truth.dq[0]);
+    });
+    const Json r = make_report(p, "sim", sim.steps_done(), sim.evaluator(),
+                               sim.supervisor().record(), sim.identifier().method(), {});
+    EXPECT_GE(speed_at_onset, 1.5) << "onset " << onset;
+    ASSERT_EQ(r["detections"].size(), 1u) << r["detections"].dump();
+    EXPECT_EQ(r["detections"][0]["joint"], 1);
+    EXPECT_TRUE(r["false_alarms"].empty()) << "onset " << onset << ": " << r["false_alarms"].dump();
+    Json last;
+    for (const auto& d : r["diagnoses"]) {
+      EXPECT_EQ(d["joint"], 1) << d.dump();
+      if (d["committed"].get<bool>()) last = d;
+    }
+    EXPECT_EQ(last["class"], "locked") << last.dump();
+  }
+}
+
+// With responses applied, a ramp is first braked on a guess (free-swinging and ramp both still
+// possible), released at zero command once the arm is at rest, seen moving and committed as a
+// ramp: the actuator is then cut.
+TEST(Accommodation, AnAppliedRampIsCommittedAsRamp) {
+  ConfigBuilder b;
+  b.add_file("deploy/scenarios/fault_free.pbtxt");
+  b.set("supervisor.apply_responses=true");
+  b.set("run.duration_s=70");
+  b.set("run.seed=3");
+  b.add_fault("joint=1,type=ramp,onset=40,slope=0.05");
+  const Json r = run(b.build());
+  std::vector<std::string> committed;
+  for (const auto& d : r["diagnoses"]) {
+    if (d["committed"].get<bool>()) committed.push_back(d["class"]);
+  }
+  ASSERT_FALSE(committed.empty()) << r["diagnoses"].dump();
+  for (const auto& c : committed) EXPECT_EQ(c, "ramp") << r["diagnoses"].dump();
+  ASSERT_FALSE(r["responses"].empty());
+  EXPECT_EQ(r["responses"].back()["action"], "cut_brake_stop") << r["responses"].dump();
+  EXPECT_TRUE(r["responses"].back()["applied"].get<bool>());
 }
 
 TEST(Determinism, SameScenarioAndSeedGiveIdenticalReports) {

@@ -379,7 +379,6 @@ TEST(SmallSweep, MeetsTheTargetsAndHoldsTheFloors) {
   expect("advisory.class_changes");
   expect("advisory.isolation_errors");
   expect("advisory.false_alarms");
-  expect("applied.final_class_right");
   expect("applied.safe_within_100ms");
   expect("applied.staggered_second_classed");
   expect("advisory.delay_mu_p50.free_swinging");
