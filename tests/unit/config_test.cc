@@ -15,12 +15,19 @@ std::string error_of(const std::function<void()>& f) {
   return "";
 }
 
-TEST(Config, DefaultsAreTheSeedsValues) {
+TEST(Config, DefaultsAreTheSeedsValuesButTheThresholds) {
   const SystemParams p = ConfigBuilder().build();
   EXPECT_DOUBLE_EQ(p.detector.alpha, 1.0);
   EXPECT_DOUBLE_EQ(p.detector.beta, 150.0);
-  EXPECT_DOUBLE_EQ(p.detector.mu[0], 0.0375);
-  EXPECT_DOUBLE_EQ(p.detector.mu[1], 0.0132);
+  // The default thresholds are 0.7 x the seed's (calibrated); the paper scenarios keep the seed's.
+  EXPECT_DOUBLE_EQ(p.detector.mu[0], 0.7 * 0.0375);
+  EXPECT_DOUBLE_EQ(p.detector.mu[1], 0.7 * 0.0132);
+  ConfigBuilder paper;
+  paper.add_file("deploy/scenarios/paper_ramp.pbtxt");
+  const SystemParams q = paper.build();
+  EXPECT_DOUBLE_EQ(q.detector.mu[0], 0.0375);
+  EXPECT_DOUBLE_EQ(q.detector.mu[1], 0.0132);
+  EXPECT_EQ(q.identifier_always_on, false);
   EXPECT_DOUBLE_EQ(p.identifier.k0[0], 80.0);
   EXPECT_DOUBLE_EQ(p.identifier.k1[1], 100.0);
   EXPECT_DOUBLE_EQ(p.model.p1, 1.35);
