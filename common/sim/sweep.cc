@@ -512,7 +512,7 @@ std::vector<SweepCase> small_cases(uint64_t seed, const SweepPeaks& peaks) {
   Generator g(seed, peaks);
   for (FaultType t : kTypes) {
     for (int joint = 0; joint < kSweepJoints; ++joint) {
-      for (int rep = 0; rep < 2; ++rep) g.single(SweepCondition::kNominal, joint, t);
+      for (int rep = 0; rep < 4; ++rep) g.single(SweepCondition::kNominal, joint, t);
     }
   }
   for (int c = 1; c < kSweepConditionCount; ++c) g.single(kConditions[c], c % 2, kTypes[c]);

@@ -91,7 +91,7 @@ using SweepPeaks = std::array<std::array<double, kSweepJoints>, kSweepConditionC
 [[nodiscard]] std::vector<SweepCase> standard_cases(uint64_t seed, const SweepPeaks& peaks);
 // The small sweep (tests): every class on both joints twice (nominal), one single fault in each
 // other condition, one staggered and one simultaneous double, one fault-free run per condition;
-// both modes (50 cases). Drawn as the standard sweep.
+// both modes (82 cases). Drawn as the standard sweep.
 [[nodiscard]] std::vector<SweepCase> small_cases(uint64_t seed, const SweepPeaks& peaks);
 
 // The committed diagnoses of one joint from `from_s` on (Diagnosis::committed(); an undetermined

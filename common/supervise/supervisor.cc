@@ -221,6 +221,22 @@ std::string Supervisor::candidates_text(const ClassFit& fit) const {
   return out;
 }
 
+const Response& Supervisor::provisional_response(int joint, Action action, const JointSample& s,
+                                                bool applied, const AccommodationCommand& next) {
+  Response r;
+  r.joint = joint;
+  r.action = action;
+  r.k = s.k;
+  r.apply_step = s.k + p_.latency_steps;
+  r.t = s.t;
+  r.applied = applied;
+  r.time_scale = next.time_scale;
+  r.provisional = true;
+  r.cls = FaultClass::kUndetermined;
+  responses_.push_back(r);
+  return responses_.back();
+}
+
 // At the first evaluation: the response safe for every class still possible.
 void Supervisor::provisional(int joint, const ClassFit& fit, const JointSample& s) {
   provisional_taken_[joint] = true;
@@ -234,17 +250,7 @@ void Supervisor::provisional(int joint, const ClassFit& fit, const JointSample& 
   AccommodationCommand next = cmd_;
   next.joint[joint] = JointAction::kBrake;
   next.stop = true;
-  Response r;
-  r.joint = joint;
-  r.action = Action::kBrakeHold;
-  r.k = s.k;
-  r.apply_step = s.k + p_.latency_steps;
-  r.t = s.t;
-  r.applied = p_.apply_responses;
-  r.time_scale = next.time_scale;
-  r.provisional = true;
-  r.cls = FaultClass::kUndetermined;
-  responses_.push_back(r);
+  const Response& r = provisional_response(joint, Action::kBrakeHold, s, p_.apply_responses, next);
   if (r.applied) issue(next, s.k);
   raise(Severity::kCritical, joint, FaultClass::kUndetermined, s.k, s.t,
         format("joint %d: fault undetermined (%s): brake_hold %s until the class is known",
@@ -386,17 +392,7 @@ const SupervisorStep& Supervisor::step(const JointSample& s, const DetectorResul
     }
     AccommodationCommand next = cmd_;
     next.joint[i] = JointAction::kCut;
-    Response r;
-    r.joint = i;
-    r.action = Action::kReleaseWatch;
-    r.k = s.k;
-    r.apply_step = s.k + p_.latency_steps;
-    r.t = s.t;
-    r.applied = true;
-    r.time_scale = next.time_scale;
-    r.provisional = true;
-    r.cls = FaultClass::kUndetermined;
-    responses_.push_back(r);
+    const Response& r = provisional_response(i, Action::kReleaseWatch, s, true, next);
     issue(next, s.k);
     released_[i] = true;
     q_released_[i] = s.q[i];

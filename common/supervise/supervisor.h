@@ -176,6 +176,8 @@ class Supervisor {
   void decide(int joint, const ClassFit& fit, const JointSample& s);
   void commit(int joint, FaultClass cls, const ClassFit& fit, const JointSample& s, bool changed);
   void provisional(int joint, const ClassFit& fit, const JointSample& s);
+  const Response& provisional_response(int joint, Action action, const JointSample& s,
+                                       bool applied, const AccommodationCommand& next);
   void watch(int joint, const JointSample& s);
   void issue(const AccommodationCommand& next, int64_t k);
   [[nodiscard]] std::string candidates_text(const ClassFit& fit) const;

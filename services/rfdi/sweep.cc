@@ -129,7 +129,7 @@ std::vector<CaseResult> run_all(const SweepBase& base, const std::vector<SweepCa
 CLI::App* add_sweep_command(CLI::App& app, SweepFlags& f) {
   auto* c = app.add_subcommand(
       "sweep", "Run many simulated cases over the fault space and summarize them against targets");
-  c->add_option("--cases", f.cases, "standard (about 1200 runs) or small (50 runs, for tests)")
+  c->add_option("--cases", f.cases, "standard (about 1200 runs) or small (82 runs, for tests)")
       ->check(CLI::IsMember({"standard", "small"}));
   c->add_option("--out", f.out, "Directory for cases.csv, summary.json and summary.md")->required();
   c->add_option("--jobs", f.jobs, "Threads (default: one per hardware thread)")

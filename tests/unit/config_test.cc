@@ -15,13 +15,12 @@ std::string error_of(const std::function<void()>& f) {
   return "";
 }
 
-TEST(Config, DefaultsAreTheSeedsValuesButTheThresholds) {
+TEST(Config, DefaultsAreTheSeedsValues) {
   const SystemParams p = ConfigBuilder().build();
   EXPECT_DOUBLE_EQ(p.detector.alpha, 1.0);
   EXPECT_DOUBLE_EQ(p.detector.beta, 150.0);
-  // The default thresholds are 0.7 x the seed's (calibrated); the paper scenarios keep the seed's.
-  EXPECT_DOUBLE_EQ(p.detector.mu[0], 0.7 * 0.0375);
-  EXPECT_DOUBLE_EQ(p.detector.mu[1], 0.7 * 0.0132);
+  EXPECT_DOUBLE_EQ(p.detector.mu[0], 0.0375);
+  EXPECT_DOUBLE_EQ(p.detector.mu[1], 0.0132);
   ConfigBuilder paper;
   paper.add_file("deploy/scenarios/paper_ramp.pbtxt");
   const SystemParams q = paper.build();
