@@ -2,7 +2,7 @@
 // and the identifier's outputs, keeps a diagnosis per joint (revisable), picks a response from the
 // class -> response table, and raises alerts as data.
 //
-// Diagnoses are honest (DESIGN.md section 2): until the evidence separates the classes a
+// Diagnoses are honest: until the evidence separates the classes a
 // diagnosis is `undetermined` and lists the candidates with their probabilities; it commits to a
 // class only as SupervisorParams' commitment rule allows. An undetermined update is published as
 // a diagnosis but raises no alert; a commitment or a committed change does.
