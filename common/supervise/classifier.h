@@ -1,34 +1,40 @@
-// Names the fault class of each detected joint from its signature (DESIGN.md section 2).
+// Names the fault class of each detected joint from its signature, with the probability of
+// every class still possible.
 //
 // Per joint, from the estimated delivered torque tau^_act = tau - zeta^_tau over a window that
 // starts settle_s after the joint's detection, each class is a model of tau^_act:
 //   free-swinging  tau^_act = 0                      no parameter
-//   ramp           tau^_act = gamma (t - T)          least squares line; its slope must stand
-//                                                    ramp_min_t_stat standard errors from 0 and
-//                                                    rise by abs_tolerance over the window
+//   ramp           tau^_act = gamma (t - T)          the least-squares line (2 parameters) or the
+//                                                    ray from the detection (1); resolved when
+//                                                    its slope stands ramp_min_t_stat standard
+//                                                    errors from 0, rises by abs_tolerance, is
+//                                                    no steeper than ramp_max_slope and the line
+//                                                    passes near zero by the detection
 //   saturated      tau^_act = clamp(tau, +-tau_max)  exact 1-D least squares in tau_max; needs
 //                                                    tau_max > abs_tolerance and |tau| above it
 //                                                    for saturation_min_fraction of the window
-//   locked         the encoder travels less than locked_max_travel from the detection on, the
-//                  speed stays under locked_max_speed, while tau varies
+//   locked         the encoder stays within locked_max_travel from the detection on, and either
+//                  the joint was moving faster than locked_onset_speed before it froze (it
+//                  stopped dead: decided after min_window_s) or, over locked_min_window_s, the
+//                  speed stays under locked_max_speed while tau varies and the joint takes more
+//                  torque than the tolerance
 // The three torque models compete by BIC (penalty bic_penalty per parameter) over an effective
-// sample size that discounts the residuals' autocorrelation; the confidence is the posterior
-// probability of the winner against the runner-up. If even the winner leaves a residual RMS over
-// max(abs_tolerance, rel_tolerance RMS(tau)) the class is unknown.
+// sample size that discounts the residuals' autocorrelation. If even the best leaves a residual
+// RMS over the tolerance, max(abs_tolerance, rel_tolerance RMS(tau), noise_floor), for a window
+// of at least locked_min_window_s, the class is unknown.
 //
 // Why statistics and not a fixed tolerance: a faulty joint usually stalls on Coulomb friction,
-// and with the seed's sgn friction model and a velocity estimate that hovers around zero the
-// signature then carries ~1 N*m of noise on the WAM; only long windows resolve a 0.05 N*m/s ramp.
+// and a velocity estimate that dithers around zero then puts ~0.5 N*m of noise on joint 1's
+// signature; only long windows resolve a 0.05 N*m/s ramp.
 //
-// Candidates: each evaluation also gives the probability of every class still possible
-// (ClassFit::candidates), from the same BIC scores, with two corrections for what a window cannot
-// yet show: a ramp whose slope is not resolved keeps the probability of the best ramp with
-// |slope| >= ramp_min_slope (exp(-z^2/2) relative to free-swinging, z the distance of that slope
-// from the fit in standard errors), and is excluded only once the slope interval lies below
-// ramp_min_slope; a still joint makes locked as likely as the best torque model. Unknown takes
-// the probability when no model fits within the tolerance. `cls` is the most probable class; of
-// equally probable ones the class whose response is the more conservative (ramp, free-swinging,
-// unknown, locked, saturated: see tie_rank()).
+// Candidates (ClassFit::candidates): the posterior of each class from the BIC scores, with two
+// corrections for what a window cannot yet show: a ramp whose slope is not resolved keeps the
+// probability that a ramp of |slope| >= ramp_min_slope has (exp(-z^2/2) relative to
+// free-swinging, z the distance of that slope from the ray's fit in effective standard errors),
+// and is excluded only once |slope| + ramp_exclusion_z se lies below ramp_min_slope; a
+// saturation seen on one side of the torque only does not lead a resolved ramp. `cls` is the most
+// probable class; of equally probable ones the one whose response is the most cautious (see
+// tie_rank()); `confidence` is its probability.
 //
 // Samples are kept every `decimation` steps in a preallocated ring; evaluate() allocates nothing.
 #pragma once
