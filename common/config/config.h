@@ -1,4 +1,4 @@
-// Loads, layers and validates the configuration (DESIGN.md section 3).
+// Loads, layers and validates the configuration (README "Configuration").
 //
 // Layers, later wins: the built-in deploy/config/defaults.pbtxt, each --config file in order, then
 // each override (--set PATH=VALUE, --model-mismatch, --noise-scale, ...). A repeated field set by

@@ -1,4 +1,5 @@
-// What the supervisor asks of the controller (rfdi/supervisor/accommodation), DESIGN.md section 4.
+// What the supervisor asks of the controller (rfdi/supervisor/accommodation; README "How it
+// works", the staged responses).
 #pragma once
 
 #include <array>

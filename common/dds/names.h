@@ -1,4 +1,4 @@
-// Names in one place: the topics of DESIGN.md section 1, the services, and the XML profile names
+// Names in one place: the topics of README "Topics", the services, and the XML profile names
 // every service asks for (deploy/dds/local.xml and udp.xml define them; QoS lives there).
 #pragma once
 

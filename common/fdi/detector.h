@@ -1,5 +1,5 @@
 // Fault detection by the prediction-error residual of the seed's reference [3], with the seed's
-// dead-zone thresholds (eq. 28) and filter parameters (eq. 29). DESIGN.md section 2:
+// dead-zone thresholds (eq. 28) and filter parameters (eq. 29). README "How it works":
 //
 //   eps = F[tau - M(q) q'' - N(q, q')],   F(s) = alpha / (s + beta),
 //

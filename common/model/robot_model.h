@@ -1,4 +1,4 @@
-// Rigid-body model of an n-joint manipulator (DESIGN.md section 2):
+// Rigid-body model of an n-joint manipulator (README "How it works"):
 //
 //   M(q) q'' + C(q, q') q' + F_d q' + F_s sgn(q') + g(q) = tau - zeta
 //

@@ -1,4 +1,4 @@
-// Actuator fault classes the plant can inject (seed eqs. 5-6, DESIGN.md section 2).
+// Actuator fault classes the plant can inject (seed eqs. 5-6, README "How it works").
 #pragma once
 
 #include <optional>

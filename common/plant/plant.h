@@ -1,4 +1,4 @@
-// The simulated robot: true dynamics, actuator faults, brakes and sensors (DESIGN.md section 2).
+// The simulated robot: true dynamics, actuator faults, brakes and sensors (README "How it works").
 //
 // Integrates M q'' + N(q, q') = tau_act + tau_brake with RK4 sub-steps inside each control step,
 // the command held constant over the step. The true robot is its own RobotModel (it may differ

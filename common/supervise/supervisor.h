@@ -1,4 +1,4 @@
-// The supervisor's logic (DESIGN.md section 4), free of any transport: it reads the detector's
+// The supervisor's logic (README "How it works"), free of any transport: it reads the detector's
 // and the identifier's outputs, keeps a diagnosis per joint (revisable), picks a response from the
 // class -> response table, and raises alerts as data.
 //
@@ -41,7 +41,7 @@
 
 namespace rfdi {
 
-// kSafeStop is the response to a lost service (DESIGN.md section 4): every joint braked, power on.
+// kSafeStop is the response to a lost service: every joint braked, power on.
 // kReleaseWatch: a joint braked before its class was known is released at zero command, power
 // on, while the rest of the arm is held at rest, and braked again the moment it moves.
 enum class Action : uint8_t { kNone, kBrakeHold, kCutBrakeStop, kDerate, kContinueHealthy,

@@ -1,5 +1,5 @@
-// The data that passes between the roles of the system, one struct per topic of DESIGN.md
-// section 1, in Eigen form. In `rfdi sim` they are passed by reference; the DDS services translate
+// The data that passes between the roles of the system, one struct per topic of README
+// "Topics", in Eigen form. In `rfdi sim` they are passed by reference; the DDS services translate
 // them to and from their IDL types. Fixed capacity: copying one never allocates.
 #pragma once
 

@@ -193,7 +193,7 @@ TEST(Determinism, SameScenarioAndSeedGiveIdenticalReports) {
   EXPECT_EQ(a.dump(), b.dump());
 }
 
-// With ideal sensors and a plant that is exactly the model, eps = F[zeta] (DESIGN.md section 2):
+// With ideal sensors and a plant that is exactly the model, eps = F[zeta] (README "How it works"):
 // the discrete filter of the true step-averaged zeta, x_k = e^{-b h} x_{k-1} + a (1 - e^{-b h})/b
 // zeta_k, is the exact zero-order-hold response. The detector's one approximation is the linear
 // interpolation of its smooth input between samples, O(h^2) per step: the test holds it to
