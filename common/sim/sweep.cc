@@ -149,6 +149,10 @@ struct Acc {
       ++s.fault_free_runs;
       s.fault_free_false_alarms += r.false_alarms;
     }
+    for (int i = 0; i < kSweepJoints; ++i) {
+      s.fault_free_peak[i] = std::max(s.fault_free_peak[i], r.fault_free_peak[i]);
+    }
+    s.fault_free_s += r.fault_free_s;
     for (const JointResult& j : r.joints) {
       if (!j.faulty) continue;
       if (!j.detectable) {
@@ -344,6 +348,8 @@ Json stats_json(const SweepStats& s) {
           {"isolation_errors", s.isolation_errors},
           {"false_alarms",
            {{"total", s.false_alarms}, {"in_fault_free_runs", s.fault_free_false_alarms}}},
+          {"fault_free_residual",
+           {{"peak_over_mu", s.fault_free_peak}, {"fault_free_s", s.fault_free_s}}},
           {"staggered_second",
            {{"faults", s.staggered_seconds},
             {"moving_at_onset", s.staggered_moving},
@@ -414,6 +420,9 @@ void mode_md(std::string& md, int mode, const SweepSummary& s) {
   md += "Staggered second faults: " + std::to_string(all.staggered_seconds) + ", moving at onset " +
         std::to_string(all.staggered_moving) + ", of those detected and classed " +
         std::to_string(all.staggered_moving_classed) + ".\n";
+  md += "Largest residual while no fault was active: " + fmt(all.fault_free_peak[0], "%.2f") +
+        " μ₁, " + fmt(all.fault_free_peak[1], "%.2f") + " μ₂, over " +
+        fmt(all.fault_free_s, "%.0f") + " s of fault-free steps.\n";
 }
 
 }  // namespace
@@ -557,6 +566,12 @@ bool CaseMeter::active(int joint, double t) const {
 void CaseMeter::add(double t, const PlantTruth& truth, const DetectorResult& det,
                     const TorqueCommand& cmd) {
   const int n = static_cast<int>(mu_.size());
+  bool any_fault = false;
+  for (int i = 0; i < n; ++i) any_fault |= active(i, t);
+  if (!any_fault) {
+    ++fault_free_steps_;
+    for (int i = 0; i < n; ++i) peak_[i] = std::max(peak_[i], std::abs(det.eps[i]) / mu_[i]);
+  }
   for (int i = 0; i < n; ++i) {
     Joint& j = joints_[i];
     const bool started = active(i, t);
@@ -594,6 +609,8 @@ CaseResult make_result(const SweepCase& c, const CaseMeter& meter,
   r.index = c.index;
   r.isolation_errors = meter.isolation_errors();
   r.false_alarms = meter.false_alarms();
+  for (int i = 0; i < kSweepJoints; ++i) r.fault_free_peak[i] = meter.fault_free_peak()[i];
+  r.fault_free_s = meter.fault_free_s();
   for (size_t f = 0; f < c.faults.size(); ++f) {
     const SweepFault& fault = c.faults[f];
     if (fault.joint < 0 || fault.joint >= kSweepJoints) continue;

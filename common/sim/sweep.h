@@ -132,6 +132,10 @@ class CaseMeter {
   [[nodiscard]] int isolation_errors() const { return isolation_errors_; }
   // Detections on a joint without an active fault while no joint has one.
   [[nodiscard]] int false_alarms() const { return false_alarms_; }
+  // The largest |eps_i| / mu_i over the steps at which no joint had an active fault, and how
+  // how long they lasted, s: how much of its threshold the fault-free residual used.
+  [[nodiscard]] const std::array<double, kMaxJoints>& fault_free_peak() const { return peak_; }
+  [[nodiscard]] double fault_free_s() const { return fault_free_steps_ * 2 * half_dt_; }
 
  private:
   [[nodiscard]] bool active(int joint, double t) const;
@@ -142,6 +146,8 @@ class CaseMeter {
   std::array<int, kMaxJoints> fault_of_{};  // index into faults_, -1 if none
   std::array<bool, kMaxJoints> seen_onset_{};
   int isolation_errors_ = 0, false_alarms_ = 0;
+  std::array<double, kMaxJoints> peak_{};
+  int64_t fault_free_steps_ = 0;
 };
 
 // What one case measured on one joint; meaningful only when `faulty`.
@@ -177,6 +183,9 @@ struct CaseResult {
   int index = 0;
   std::array<JointResult, kSweepJoints> joints{};
   int isolation_errors = 0, false_alarms = 0;
+  // CaseMeter::fault_free_peak and fault_free_s.
+  std::array<double, kSweepJoints> fault_free_peak{};
+  double fault_free_s = 0.0;
   int64_t steps = 0;
   double wall_s = 0.0;
 };
@@ -224,6 +233,9 @@ struct SweepStats {
   std::array<ClassStats, 4> by_class{};  // by FaultType
   Quantiles slope_rel_error, tau_max_rel_error;
   int isolation_errors = 0, false_alarms = 0, fault_free_false_alarms = 0;
+  // The largest fault-free |eps_i| / mu_i of all runs, and the fault-free time it covers.
+  std::array<double, kSweepJoints> fault_free_peak{};
+  double fault_free_s = 0.0;
   // Staggered doubles: second faults, those moving at their onset, and of those the ones detected
   // whose final class is right.
   int staggered_seconds = 0, staggered_moving = 0, staggered_moving_classed = 0;

@@ -37,7 +37,7 @@ Classifier::Classifier(int dof, ClassifierParams params)
       ring_(dof),
       start_k_(dof, -1),
       q_at_detection_(dof, 0.0),
-      dq_at_detection_(dof, 0.0),
+      speed_before_stop_(dof, 0.0),
       t_detection_(dof, 0.0),
       history_(dof),
       paused_(dof, false) {
@@ -70,7 +70,7 @@ void Classifier::on_detection(int joint, int64_t k, double q, double dq) {
     const int before = (history_head_ - frozen - 3 + 2 * kHistory) % kHistory;
     speed = std::abs(history_[joint][at_freeze] - history_[joint][before]) / (3 * p_.dt * p_.decimation);
   }
-  dq_at_detection_[joint] = speed;
+  speed_before_stop_[joint] = speed;
   t_detection_[joint] = k * p_.dt;
   start_k_[joint] = k + static_cast<int64_t>(std::llround(p_.settle_s / p_.dt));
 }
@@ -83,8 +83,7 @@ void Classifier::resume(int joint, int64_t k) {
   }
 }
 
-int64_t Classifier::first_evaluation_step(int joint) const {
-  (void)joint;
+int64_t Classifier::first_evaluation_step() const {
   return static_cast<int64_t>(std::llround((p_.settle_s + p_.min_window_s) / p_.dt)) +
          p_.decimation;
 }
@@ -157,8 +156,8 @@ ClassFit Classifier::evaluate(int joint) {
   fit.rms_ramp = std::sqrt(sres / n);
   const double se_b = n > 2 && stt > 0 ? std::sqrt(sres / (n - 2) / stt) : INFINITY;
   fit.t_stat = se_b > 0 ? std::abs(b) / se_b : INFINITY;
-  fit.slope = fit.line_slope = b;
-  fit.ramp_start = fit.line_start = b != 0 ? t_mean - act_mean / b : 0.0;
+  fit.slope = b;
+  fit.ramp_start = b != 0 ? t_mean - act_mean / b : 0.0;
   // The ray through zero at the detection, act = g (t - T_detection): a ramp seen from its start
   // has one parameter, and its slope is known twice as well as the free line's.
   double srr = 0, sra = 0;
@@ -282,7 +281,7 @@ ClassFit Classifier::evaluate(int joint) {
   fit.travel = q_max - q_min;
   // A joint moving at its detection that then stays still has stopped dead: a free-swinging or
   // ramp joint (no actuator torque at first) coasts on its momentum against friction instead.
-  const bool stopped_dead = std::abs(dq_at_detection_[joint]) >= p_.locked_onset_speed[joint];
+  const bool stopped_dead = std::abs(speed_before_stop_[joint]) >= p_.locked_onset_speed[joint];
   const double travel_limit = p_.locked_max_travel[joint];
   // (The velocity estimate lags a sudden stop: a joint that stopped dead is judged by its
   // encoder alone.)

@@ -109,7 +109,6 @@ struct ClassFit {
   double ramp_start = 0.0;             // ramp: T^, s
   double tau_max = 0.0;                // saturated: tau^_max, N*m
   // Evidence, for logs and tests.
-  double line_slope = 0.0, line_start = 0.0;  // the least-squares line, whatever the class
   double tolerance = 0.0, rms_free = 0.0, rms_ramp = 0.0, rms_saturated = 0.0, t_stat = 0.0;
   double window_s = 0.0;
   // The classes still possible and their probabilities (sum 1 when cls != kNone).
@@ -131,7 +130,9 @@ class Classifier {
            bool signature_active = true);
   // The speed, rad/s, of joint i over the last samples before its position froze at its
   // detection (the encoder's, not the lagging velocity estimate); its |dq| if it had not frozen.
-  [[nodiscard]] double speed_before_stop(int joint) const { return dq_at_detection_[joint]; }
+  [[nodiscard]] double speed_before_stop(int joint) const { return speed_before_stop_[joint]; }
+  // Time of joint i's detection, s (0 before it).
+  [[nodiscard]] double detection_time(int joint) const { return t_detection_[joint]; }
   static constexpr int kHistory = 64;  // decimated samples of every joint's position
   // Tests every class on joint i's window. No allocation.
   [[nodiscard]] ClassFit evaluate(int joint);
@@ -142,7 +143,7 @@ class Classifier {
   void resume(int joint, int64_t k);
   [[nodiscard]] bool paused(int joint) const { return paused_[joint]; }
   // Steps from the joint's detection to its first possible evaluation (settle + min window).
-  [[nodiscard]] int64_t first_evaluation_step(int joint) const;
+  [[nodiscard]] int64_t first_evaluation_step() const;
 
  private:
   struct Ring {
@@ -154,7 +155,7 @@ class Classifier {
   std::vector<Ring> ring_;
   std::vector<int64_t> start_k_;
   std::vector<double> q_at_detection_;
-  std::vector<double> dq_at_detection_;
+  std::vector<double> speed_before_stop_;
   std::vector<double> t_detection_;
   std::vector<std::array<double, kHistory>> history_;  // positions, ring
   int history_head_ = 0, history_size_ = 0;

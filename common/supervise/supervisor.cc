@@ -145,16 +145,8 @@ void Supervisor::respond(int joint, FaultClass cls, const ClassFit& fit, const J
   }
   const bool apply = p_.apply_responses && action != Action::kNone;
   released_[joint] = false;
-  Response r;
-  r.cls = cls;
-  r.joint = action == Action::kControlledStop || action == Action::kSafeStop ? -1 : joint;
-  r.action = action;
-  r.k = s.k;
-  r.apply_step = s.k + p_.latency_steps;
-  r.t = s.t;
-  r.applied = apply;
-  r.time_scale = next.time_scale;
-  responses_.push_back(r);
+  const bool whole_arm = action == Action::kControlledStop || action == Action::kSafeStop;
+  record_response(whole_arm ? -1 : joint, action, s.k, s.t, apply, next, false);
   if (apply) {
     issue(next, s.k);
     frozen_[joint] = true;
@@ -179,15 +171,7 @@ const SupervisorStep& Supervisor::service_lost(const std::string& service, const
   AccommodationCommand next = cmd_;
   for (int j = 0; j < n_; ++j) next.joint[j] = JointAction::kBrake;
   next.stop = true;
-  Response r;
-  r.joint = -1;
-  r.action = Action::kSafeStop;
-  r.k = k;
-  r.apply_step = k + p_.latency_steps;
-  r.t = t;
-  r.applied = p_.apply_responses;
-  r.time_scale = next.time_scale;
-  responses_.push_back(r);
+  const Response& r = record_response(-1, Action::kSafeStop, k, t, p_.apply_responses, next, false);
   if (r.applied) issue(next, k);
   raise(Severity::kCritical, -1, FaultClass::kNone, k, t,
         service + " stopped answering (" + why + "): safe_stop " +
@@ -221,18 +205,18 @@ std::string Supervisor::candidates_text(const ClassFit& fit) const {
   return out;
 }
 
-const Response& Supervisor::provisional_response(int joint, Action action, const JointSample& s,
-                                                bool applied, const AccommodationCommand& next) {
+const Response& Supervisor::record_response(int joint, Action action, int64_t k, double t,
+                                           bool applied, const AccommodationCommand& next,
+                                           bool provisional) {
   Response r;
   r.joint = joint;
   r.action = action;
-  r.k = s.k;
-  r.apply_step = s.k + p_.latency_steps;
-  r.t = s.t;
+  r.k = k;
+  r.apply_step = k + p_.latency_steps;
+  r.t = t;
   r.applied = applied;
   r.time_scale = next.time_scale;
-  r.provisional = true;
-  r.cls = FaultClass::kUndetermined;
+  r.provisional = provisional;
   responses_.push_back(r);
   return responses_.back();
 }
@@ -250,7 +234,8 @@ void Supervisor::provisional(int joint, const ClassFit& fit, const JointSample& 
   AccommodationCommand next = cmd_;
   next.joint[joint] = JointAction::kBrake;
   next.stop = true;
-  const Response& r = provisional_response(joint, Action::kBrakeHold, s, p_.apply_responses, next);
+  const Response& r =
+      record_response(joint, Action::kBrakeHold, s.k, s.t, p_.apply_responses, next, true);
   if (r.applied) issue(next, s.k);
   raise(Severity::kCritical, joint, FaultClass::kUndetermined, s.k, s.t,
         format("joint %d: fault undetermined (%s): brake_hold %s until the class is known",
@@ -325,7 +310,7 @@ void Supervisor::decide(int joint, const ClassFit& fit, const JointSample& s) {
 // the joint released at `from_k` by watch_travel under the model's friction.
 int64_t Supervisor::creep_step(int joint, int64_t from_k) const {
   const double fs = model_.coulomb()[joint], vs = p_.coulomb_smoothing, h = 0.01;
-  const double t_det = first_eval_k_[joint] * p_.dt;  // within 0.1 s of the detection
+  const double t_det = classifier_.detection_time(joint);
   double t = from_k * p_.dt, travel = 0;
   for (int i = 0; i < 100000 && travel < p_.watch_travel[joint]; ++i, t += h) {
     const double tau = p_.ramp_min_slope * std::max(0.0, t - t_det);
@@ -367,7 +352,7 @@ const SupervisorStep& Supervisor::step(const JointSample& s, const DetectorResul
   for (int i = 0; i < n_; ++i) {
     if (!det.new_detection[i]) continue;
     classifier_.on_detection(i, s.k, s.q[i], s.dq[i]);
-    first_eval_k_[i] = s.k + classifier_.first_evaluation_step(i);
+    first_eval_k_[i] = s.k + classifier_.first_evaluation_step();
     raise(Severity::kWarning, i, FaultClass::kNone, s.k, s.t,
           format("joint %d: fault detected, |eps| = %.4f N*m", i + 1, det.dead_zone[i]),
           Action::kNone, false);
@@ -392,7 +377,7 @@ const SupervisorStep& Supervisor::step(const JointSample& s, const DetectorResul
     }
     AccommodationCommand next = cmd_;
     next.joint[i] = JointAction::kCut;
-    const Response& r = provisional_response(i, Action::kReleaseWatch, s, true, next);
+    const Response& r = record_response(i, Action::kReleaseWatch, s.k, s.t, true, next, true);
     issue(next, s.k);
     released_[i] = true;
     q_released_[i] = s.q[i];

@@ -115,7 +115,6 @@ struct Response {
   double time_scale = 1.0;  // derate target
   // Taken before the class was committed: the response safe for every class still possible.
   bool provisional = false;
-  FaultClass cls = FaultClass::kNone;  // the class it answers (kUndetermined if provisional)
 };
 
 struct Alert {
@@ -176,8 +175,9 @@ class Supervisor {
   void decide(int joint, const ClassFit& fit, const JointSample& s);
   void commit(int joint, FaultClass cls, const ClassFit& fit, const JointSample& s, bool changed);
   void provisional(int joint, const ClassFit& fit, const JointSample& s);
-  const Response& provisional_response(int joint, Action action, const JointSample& s,
-                                       bool applied, const AccommodationCommand& next);
+  // Appends a Response in force from k + L with next's time scale.
+  const Response& record_response(int joint, Action action, int64_t k, double t, bool applied,
+                                  const AccommodationCommand& next, bool provisional);
   void watch(int joint, const JointSample& s);
   void issue(const AccommodationCommand& next, int64_t k);
   [[nodiscard]] std::string candidates_text(const ClassFit& fit) const;

@@ -183,6 +183,8 @@ TEST(CaseMeter, DelaysIsolationErrorsAndFalseAlarms) {
     if (k == 500) s.det.new_detection[1] = true;   // no fault anywhere: false alarm
     if (k == 1060) s.det.new_detection[0] = true;  // the fault
     if (k == 1100) s.det.new_detection[1] = true;  // joint 0's fault active: isolation error
+    s.det.eps[1] = k == 500 ? 0.005 : 0.0;  // half of mu_2, while nothing is faulty
+    s.det.eps[0] = k >= 1000 ? 1.0 : 0.0;   // the fault's own residual: not counted
     s.truth.held[0] = k >= 1090;
     s.cmd.brake[0] = k >= 1080;  // braked (engaged) before it is held
     m.add(t, s.truth, s.det, s.cmd);
@@ -196,6 +198,10 @@ TEST(CaseMeter, DelaysIsolationErrorsAndFalseAlarms) {
   EXPECT_FALSE(j.held_at_onset);
   EXPECT_EQ(m.false_alarms(), 1);
   EXPECT_EQ(m.isolation_errors(), 1);
+  // Fault-free until the onset at 1 s: 1000 steps (0 .. 0.999 s), eps 0 there.
+  EXPECT_NEAR(m.fault_free_s(), 1.0, 1e-9);
+  EXPECT_DOUBLE_EQ(m.fault_free_peak()[0], 0.0);
+  EXPECT_DOUBLE_EQ(m.fault_free_peak()[1], 0.5);
 
   SweepCase c;
   c.kind = SweepKind::kSingle;
