@@ -142,7 +142,7 @@ class Classifier {
   void pause(int joint) { paused_[joint] = true; }
   void resume(int joint, int64_t k);
   [[nodiscard]] bool paused(int joint) const { return paused_[joint]; }
-  // Steps from the joint's detection to its first possible evaluation (settle + min window).
+  // Steps from a detection to its joint's first possible evaluation (settle, min window, a sample).
   [[nodiscard]] int64_t first_evaluation_step() const;
 
  private:
