@@ -32,7 +32,7 @@ target_link_libraries(rfdi_model PUBLIC Eigen3::Eigen)
 add_library(rfdi_plant common/plant/plant.cc common/plant/fault.cc)
 target_link_libraries(rfdi_plant PUBLIC rfdi_model)
 
-add_library(rfdi_control common/control/controller.cc)
+add_library(rfdi_control common/control/controller.cc common/rules/command_schedule.cc)
 target_link_libraries(rfdi_control PUBLIC rfdi_model)
 
 add_library(rfdi_fdi common/fdi/detector.cc common/fdi/identifier.cc)
@@ -77,7 +77,8 @@ target_compile_options(rfdi_msgs PRIVATE -w)
 target_link_libraries(rfdi_msgs PUBLIC fastrtps)
 
 # --- DDS helpers (participant, translators, heartbeats) and the services' shared shell ----------
-add_library(rfdi_dds common/dds/node.cc common/dds/translate.cc common/dds/health.cc common/dds/outbox.cc)
+add_library(rfdi_dds common/dds/node.cc common/dds/translate.cc common/dds/health.cc common/dds/outbox.cc
+            common/dds/peer_watch.cc)
 target_link_libraries(rfdi_dds PUBLIC rfdi_msgs rfdi_supervise rfdi_control)
 
 add_library(rfdi_service services/common/service.cc services/common/log.cc)

@@ -111,7 +111,7 @@ BENCHMARK(BM_Identifier)->Arg(0)->Arg(1);
 
 // The classifier's evaluation of one joint over a full 30 s window (it runs every 50 steps).
 void BM_ClassifierEvaluate(benchmark::State& state) {
-  ClassifierParams cp;
+  const ClassifierParams cp = default_params().supervisor.classifier;
   Classifier c(1, cp);
   c.on_detection(0, 0, 0.0, 0.0);
   Vec tau(1), z(1), q(1), dq(1);

@@ -10,13 +10,14 @@ function(rfdi_test name)
 endfunction()
 include(GoogleTest)
 
-rfdi_test(model_test SOURCES unit/model_test.cc LIBS rfdi_model)
+rfdi_test(model_test SOURCES unit/model_test.cc LIBS rfdi_config rfdi_model)
 rfdi_test(core_test SOURCES unit/classifier_test.cc unit/config_test.cc unit/evaluator_test.cc
           unit/supervisor_test.cc
           LIBS rfdi_config rfdi_sim)
 rfdi_test(no_alloc_test SOURCES unit/no_alloc_test.cc LIBS rfdi_config rfdi_sim)
 rfdi_test(plant_test SOURCES unit/plant_test.cc LIBS rfdi_config rfdi_sim)
 rfdi_test(translate_test SOURCES unit/translate_test.cc LIBS rfdi_dds)
+rfdi_test(rules_test SOURCES unit/rules_test.cc LIBS rfdi_dds rfdi_config rfdi_sim)
 rfdi_test(node_test SOURCES unit/node_test.cc LIBS rfdi_dds)
 rfdi_test(scenario_test SOURCES scenario/scenario_test.cc LIBS rfdi_config rfdi_sim rfdi_report)
 rfdi_test(sweep_test SOURCES scenario/sweep_test.cc LIBS rfdi_sweep)

@@ -3,10 +3,13 @@
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/io/tokenizer.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <functional>
 #include <sstream>
+#include <string_view>
 
 namespace rfdi {
 namespace pb = google::protobuf;
@@ -19,7 +22,8 @@ class Collector : public pb::io::ErrorCollector {
   explicit Collector(std::string origin) : origin_(std::move(origin)) {}
   void AddError(int line, pb::io::ColumnNumber col, const std::string& msg) override {
     if (!first_.empty()) return;
-    first_ = origin_ + ":" + std::to_string(line + 1) + ":" + std::to_string(col + 1) + ": " + msg;
+    first_ = printable(origin_ + ":" + std::to_string(line + 1) + ":" + std::to_string(col + 1) +
+                       ": " + msg);
   }
   void AddWarning(int, pb::io::ColumnNumber, const std::string&) override {}
   [[nodiscard]] const std::string& first() const { return first_; }
@@ -110,6 +114,10 @@ std::string trim(std::string s) {
 ConfigBuilder::ConfigBuilder() { add_text(kDefaultsText, "defaults.pbtxt"); }
 
 void ConfigBuilder::add_text(const std::string& text, const std::string& origin) {
+  if (text.size() > kMaxConfigBytes) {
+    throw ConfigError(origin + ": " + std::to_string(text.size()) +
+                      " bytes; a configuration is at most " + std::to_string(kMaxConfigBytes));
+  }
   Config overlay;
   pb::TextFormat::Parser parser;
   Collector errors(origin);
@@ -124,11 +132,14 @@ void ConfigBuilder::add_text(const std::string& text, const std::string& origin)
 }
 
 void ConfigBuilder::add_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw ConfigError(path + ": cannot read configuration file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  add_text(ss.str(), path);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(printable(path) + ": cannot read configuration file");
+  // Read at most one byte more than a configuration may hold (a device or a fifo may not end).
+  std::string text(kMaxConfigBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  if (in.bad()) throw ConfigError(printable(path) + ": cannot read configuration file");
+  text.resize(static_cast<size_t>(in.gcount()));
+  add_text(text, path);
 }
 
 void ConfigBuilder::layer(const Config& overlay, const std::string& origin,
@@ -138,7 +149,7 @@ void ConfigBuilder::layer(const Config& overlay, const std::string& origin,
 }
 
 void ConfigBuilder::set(const std::string& assignment, const std::string& flag) {
-  const std::string who = flag + " '" + assignment + "'";
+  const std::string who = flag + " '" + printable(assignment) + "'";
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0) {
     throw ConfigError(who + ": expected PATH=VALUE, e.g. detector.beta=150");
@@ -153,13 +164,13 @@ void ConfigBuilder::set(const std::string& assignment, const std::string& flag) 
   for (size_t i = 0; i < parts.size(); ++i) {
     const pb::FieldDescriptor* f = d->FindFieldByName(parts[i]);
     if (f == nullptr) {
-      throw ConfigError(who + ": " + d->full_name() + " has no field '" + parts[i] +
+      throw ConfigError(who + ": " + d->full_name() + " has no field '" + printable(parts[i]) +
                         "' (fields: " + field_list(d) + ")");
     }
     const bool last = i + 1 == parts.size();
     if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
       if (last || f->is_repeated()) {
-        throw ConfigError(who + ": '" + parts[i] + "' is " +
+        throw ConfigError(who + ": '" + printable(parts[i]) + "' is " +
                           (f->is_repeated() ? "a list of messages; set it in a config file"
                                             : "a message; name one of its fields (" +
                                                   field_list(f->message_type()) + ")"));
@@ -169,8 +180,20 @@ void ConfigBuilder::set(const std::string& assignment, const std::string& flag) 
       d = f->message_type();
       continue;
     }
-    if (!last) throw ConfigError(who + ": '" + parts[i] + "' is not a message");
+    if (!last) throw ConfigError(who + ": '" + printable(parts[i]) + "' is not a message");
     std::string v = value;
+    if (f->cpp_type() != pb::FieldDescriptor::CPPTYPE_STRING) {
+      // A number, an enum name or true/false (a list: separated by commas), nothing the text
+      // format would read as more fields.
+      for (const char c : value) {
+        if (!std::isalnum(static_cast<unsigned char>(c)) &&
+            std::string_view("+-._, ").find(c) == std::string_view::npos) {
+          throw ConfigError(who + ": '" + printable(parts[i]) + "' expects " +
+                            (f->is_repeated() ? "values separated by commas" : "one value") +
+                            ", got '" + printable(value) + "'");
+        }
+      }
+    }
     if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_STRING) {
       std::string q = "\"";
       for (char c : value) {
@@ -202,20 +225,29 @@ void ConfigBuilder::add_mismatch(const std::string& assignment) {
   bool known = false;
   for (const char* n : kNames) known |= name == n;
   if (eq == std::string::npos || !known) {
-    throw ConfigError("--model-mismatch '" + assignment +
+    throw ConfigError("--model-mismatch '" + printable(assignment) +
                       "': expected NAME=FACTOR with NAME one of p1 p2 p3 fd1 fd2 fs1 fs2");
   }
   set("plant.mismatch." + assignment, "--model-mismatch");
 }
 
 void ConfigBuilder::add_fault(const std::string& spec) {
-  const std::string who = "--fault '" + spec + "'";
+  const std::string who = "--fault '" + printable(spec) + "'";
   config::FaultConfig f;
   std::stringstream ss(spec);
+  std::vector<std::string> seen;
   for (std::string item; std::getline(ss, item, ',');) {
     const auto eq = item.find('=');
-    if (eq == std::string::npos) throw ConfigError(who + ": expected KEY=VALUE, got '" + item + "'");
-    const std::string key = trim(item.substr(0, eq)), val = trim(item.substr(eq + 1));
+    if (eq == std::string::npos) {
+      throw ConfigError(who + ": expected KEY=VALUE, got '" + printable(item) + "'");
+    }
+    std::string key = trim(item.substr(0, eq));
+    const std::string val = trim(item.substr(eq + 1));
+    if (key == "onset_s") key = "onset";
+    if (std::find(seen.begin(), seen.end(), key) != seen.end()) {
+      throw ConfigError(who + ": " + key + " given twice");
+    }
+    seen.push_back(key);
     auto number = [&]() {
       size_t used = 0;
       double x = 0;
@@ -225,30 +257,36 @@ void ConfigBuilder::add_fault(const std::string& spec) {
         used = 0;
       }
       if (used != val.size() || val.empty() || !std::isfinite(x)) {
-        throw ConfigError(who + ": " + key + " expects a finite number, got '" + val + "'");
+        throw ConfigError(who + ": " + key + " expects a finite number, got '" + printable(val) + "'");
       }
       return x;
     };
     if (key == "joint") {
       const double j = number();
-      if (j != std::floor(j)) throw ConfigError(who + ": joint expects a whole number, got '" + val + "'");
+      if (j != std::floor(j) || std::abs(j) > 1e6) {
+        throw ConfigError(who + ": joint expects a joint number, got '" + printable(val) + "'");
+      }
       f.set_joint(static_cast<int>(j));
     } else if (key == "type") {
       const auto* e = config::FaultType_descriptor()->FindValueByName(
-          [&] { std::string u; for (char c : val) u += static_cast<char>(std::toupper(c)); return u; }());
+          [&] {
+            std::string u;
+            for (char c : val) u += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+            return u;
+          }());
       if (e == nullptr || e->number() == 0) {
-        throw ConfigError(who + ": unknown fault type '" + val +
+        throw ConfigError(who + ": unknown fault type '" + printable(val) +
                           "' (expected free_swinging, locked, ramp or saturated)");
       }
       f.set_type(static_cast<config::FaultType>(e->number()));
-    } else if (key == "onset" || key == "onset_s") {
+    } else if (key == "onset") {
       f.set_onset_s(number());
     } else if (key == "slope") {
       f.set_slope(number());
     } else if (key == "tau_max") {
       f.set_tau_max(number());
     } else {
-      throw ConfigError(who + ": unknown key '" + key +
+      throw ConfigError(who + ": unknown key '" + printable(key) +
                         "' (expected joint, type, onset, slope, tau_max)");
     }
   }

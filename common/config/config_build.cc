@@ -1,14 +1,33 @@
 // ConfigBuilder::build(): validation of every field and translation into SystemParams.
+//
+// Every field is checked against the bounds the schema declares with it (rfdi_config.proto,
+// Bounds); what involves several fields is checked here, each with its reason: the run's steps,
+// the RK4 sub-step against the stiffest friction and brake, the estimators' explicit Euler, the
+// velocity filter against Nyquist, the classifier's window in samples and the memory it takes.
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
+#include <utility>
 
 #include "common/config/config.h"
 #include "common/plant/plant.h"
 
 namespace rfdi {
+namespace pb = google::protobuf;
 namespace {
 
 using config::Config;
+
+template <typename T>
+std::string str(T v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
 
 class Checker {
  public:
@@ -19,49 +38,118 @@ class Checker {
     errors_ << (where.empty() ? "" : where + ": ") << path << ": " << what << "\n";
     ++count_;
   }
-  template <typename T>
-  static std::string str(T v) {
-    std::ostringstream s;
-    s << v;
-    return s.str();
-  }
-  // A scalar within [lo, hi] (open at the ends when the flags say so).
-  void range(const std::string& path, double v, double lo, double hi, bool lo_open = false) {
-    if (!std::isfinite(v)) return fail(path, "expected a finite number, got " + str(v));
-    if (v < lo || (lo_open && v == lo) || v > hi) {
-      fail(path, "expected a value in " + std::string(lo_open ? "(" : "[") + str(lo) + ", " +
-                     str(hi) + "], got " + str(v));
-    }
-  }
-  void positive(const std::string& path, double v) { range(path, v, 0, INFINITY, true); }
-  void nonneg(const std::string& path, double v) { range(path, v, 0, INFINITY); }
-  // A per-joint list: exactly n values, each checked by `each`.
-  template <typename L, typename F>
-  void per_joint(const std::string& path, const L& list, F each) {
-    if (list.size() != n_) {
-      return fail(path, "expected " + str(n_) + " values (one per joint), got " +
-                            str(list.size()));
-    }
-    for (int i = 0; i < list.size(); ++i) each(path, list.Get(i));
-  }
-  void joints_positive(const std::string& path, const google::protobuf::RepeatedField<double>& l) {
-    per_joint(path, l, [&](const std::string& p, double v) { positive(p, v); });
-  }
-  void joints_nonneg(const std::string& path, const google::protobuf::RepeatedField<double>& l) {
-    per_joint(path, l, [&](const std::string& p, double v) { nonneg(p, v); });
-  }
-  void joints_finite(const std::string& path, const google::protobuf::RepeatedField<double>& l) {
-    per_joint(path, l,
-              [&](const std::string& p, double v) { range(p, v, -INFINITY, INFINITY); });
-  }
   void require(bool ok, const std::string& path, const std::string& what) {
     if (!ok) fail(path, what);
   }
+  [[nodiscard]] bool ok() const { return count_ == 0; }
   void done() const {
     if (count_ > 0) throw ConfigError("invalid configuration:\n" + errors_.str());
   }
 
+  // Every field of `m` (at `prefix`) against the bounds its schema declares. Inside a list
+  // element (`in_list`: a fault, a response rule) a field left unset is left to the code that
+  // reads it; everywhere else the defaults set every field.
+  void fields(const pb::Message& m, const std::string& prefix, bool in_list) {
+    const pb::Descriptor* d = m.GetDescriptor();
+    const pb::Reflection* r = m.GetReflection();
+    for (int i = 0; i < d->field_count(); ++i) {
+      const pb::FieldDescriptor* f = d->field(i);
+      const std::string path = prefix.empty() ? f->name() : prefix + "." + f->name();
+      const config::Bounds& b = f->options().GetExtension(config::bounds);
+      if (!f->is_repeated()) {
+        if (in_list && !r->HasField(m, f)) continue;
+        if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
+          fields(r->GetMessage(m, f), path, in_list);
+        } else {
+          value(m, f, -1, path, b, "");
+        }
+        continue;
+      }
+      const int size = r->FieldSize(m, f);
+      if (b.per_joint()) {
+        if (size != n_) {
+          fail(path, "expected " + str(n_) + " values (one per joint), got " + str(size));
+          continue;
+        }
+      } else if (size > static_cast<int>(b.max_count())) {
+        fail(path, "expected at most " + str(b.max_count()) + " entries" +
+                       (b.why().empty() ? "" : " (" + b.why() + ")") + ", got " + str(size));
+        continue;
+      }
+      for (int j = 0; j < size; ++j) {
+        if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
+          fields(r->GetRepeatedMessage(m, f, j), path + "[" + str(j) + "]", true);
+        } else {
+          value(m, f, j, path, b, size > 1 ? " (value " + str(j + 1) + " of " + str(size) + ")" : "");
+        }
+      }
+    }
+  }
+
+  // A number against [lo, hi] (open at lo when the flag says so), as the schema's bounds would.
+  void range(const std::string& path, double v, double lo, double hi, bool lo_open,
+             const std::string& why, const std::string& which = "") {
+    if (!std::isfinite(v)) return fail(path, "expected a finite number, got " + str(v) + which);
+    if (v < lo || (lo_open && v == lo) || v > hi) {
+      fail(path, "expected a value in " + std::string(lo_open ? "(" : "[") + str(lo) + ", " +
+                     str(hi) + "]" + (why.empty() ? "" : " (" + why + ")") + ", got " + str(v) +
+                     which);
+    }
+  }
+
  private:
+  void value(const pb::Message& m, const pb::FieldDescriptor* f, int index,
+             const std::string& path, const config::Bounds& b, const std::string& which) {
+    const pb::Reflection* r = m.GetReflection();
+    const bool rep = index >= 0;
+    double x = 0;
+    switch (f->cpp_type()) {
+      case pb::FieldDescriptor::CPPTYPE_BOOL: return;
+      case pb::FieldDescriptor::CPPTYPE_ENUM: {
+        const int v = rep ? r->GetRepeatedEnumValue(m, f, index) : r->GetEnumValue(m, f);
+        if (v != 0 && f->enum_type()->FindValueByNumber(v) != nullptr) return;
+        std::string names;
+        for (int i = 1; i < f->enum_type()->value_count(); ++i) {
+          names += (i > 1 ? ", " : "") + f->enum_type()->value(i)->name();
+        }
+        return fail(path, "expected one of " + names + which);
+      }
+      case pb::FieldDescriptor::CPPTYPE_STRING: {
+        const std::string s = rep ? r->GetRepeatedString(m, f, index) : r->GetString(m, f);
+        const size_t max = b.has_max_length() ? b.max_length() : kMaxStringBytes;
+        if (!valid_utf8(s)) return fail(path, "expected valid UTF-8 text" + which);
+        if (s.find('\0') != std::string::npos) return fail(path, "expected text without NUL" + which);
+        if (s.size() > max) {
+          return fail(path, "expected at most " + str(max) + " bytes, got " + str(s.size()) + which);
+        }
+        return;
+      }
+      case pb::FieldDescriptor::CPPTYPE_DOUBLE:
+        x = rep ? r->GetRepeatedDouble(m, f, index) : r->GetDouble(m, f);
+        break;
+      case pb::FieldDescriptor::CPPTYPE_FLOAT:
+        x = rep ? r->GetRepeatedFloat(m, f, index) : r->GetFloat(m, f);
+        break;
+      case pb::FieldDescriptor::CPPTYPE_INT32:
+        x = rep ? r->GetRepeatedInt32(m, f, index) : r->GetInt32(m, f);
+        break;
+      case pb::FieldDescriptor::CPPTYPE_INT64:
+        x = static_cast<double>(rep ? r->GetRepeatedInt64(m, f, index) : r->GetInt64(m, f));
+        break;
+      case pb::FieldDescriptor::CPPTYPE_UINT32:
+        x = rep ? r->GetRepeatedUInt32(m, f, index) : r->GetUInt32(m, f);
+        break;
+      case pb::FieldDescriptor::CPPTYPE_UINT64:
+        x = static_cast<double>(rep ? r->GetRepeatedUInt64(m, f, index) : r->GetUInt64(m, f));
+        break;
+      default: return;
+    }
+    if (!b.has_min() || !b.has_max()) {
+      return fail(path, "the schema declares no bounds for this field");
+    }
+    range(path, x, b.min(), b.max(), b.min_open(), b.why(), which);
+  }
+
   const ConfigBuilder& b_;
   int n_;
   std::ostringstream errors_;
@@ -74,12 +162,188 @@ Vec to_vec(const google::protobuf::RepeatedField<double>& l) {
   return v;
 }
 
-FaultType to_fault_type(config::FaultType t) {
-  switch (t) {
-    case config::LOCKED: return FaultType::kLocked;
-    case config::RAMP: return FaultType::kRamp;
-    case config::SATURATED: return FaultType::kSaturated;
-    default: return FaultType::kFreeSwinging;
+// The classifier's window in samples (Classifier's ring holds this plus one).
+double window_samples(double max_window_s, double dt, int decimation) {
+  return max_window_s / (dt * decimation);
+}
+
+// What the classifier allocates for a window of `samples`: per joint five doubles a sample
+// (t, tau, act, dq, q), and its workspace (an int and a double a sample).
+double classifier_bytes(int n, double samples) {
+  return (samples + 1) * (n * 5.0 * sizeof(double) + sizeof(int) + sizeof(double));
+}
+
+// The memory a run may take: kMaxRunBytes, and no more than a quarter of the machine's.
+double run_memory_limit() {
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+  const double machine = pages > 0 && page > 0 ? static_cast<double>(pages) * page : kMaxRunBytes;
+  return std::min(kMaxRunBytes, machine / 4);
+}
+
+// The largest eigenvalue over q2 of M(q)^-1 D for the two-link arm of eq. (26), D = diag(d): the
+// fastest rate, 1/s, at which a velocity-proportional torque d q' (friction's slope, a brake's
+// damping) brings a joint to rest. M(q) is sampled over cos q2 in [-1, 1] (M depends on q2 only).
+double stiffest_rate(const Wam2Params& w, const std::array<double, 2>& d) {
+  double worst = 0;
+  for (int k = 0; k <= 64; ++k) {
+    const double c = -1.0 + k / 32.0;
+    const double m11 = w.p1 + 2 * w.p2 * c, m12 = w.p3 + w.p2 * c, m22 = w.p3;
+    const double det = m11 * m22 - m12 * m12;
+    // D^1/2 M^-1 D^1/2, symmetric: its largest eigenvalue.
+    const double a = d[0] * m22 / det, b = -std::sqrt(d[0] * d[1]) * m12 / det,
+                 e = d[1] * m11 / det;
+    const double half = 0.5 * (a + e), disc = std::sqrt(0.25 * (a - e) * (a - e) + b * b);
+    worst = std::max(worst, half + disc);
+  }
+  return worst;
+}
+
+// The stability interval of classical RK4 on the negative real axis is h lambda <= 2.785; the
+// margin keeps the sub-step clear of its edge, where the friction would ring.
+constexpr double kRk4MaxStep = 2.5;
+
+void check_across_fields(Checker& k, const Config& c, int n) {
+  const auto& run = c.run();
+  const double dt = run.dt_s();
+  const double steps = run.duration_s() / dt;
+  if (std::llround(steps) < 1 || steps > kMaxSteps) {
+    k.fail("run.duration_s", "expected 1 to " + str(kMaxSteps) +
+                                 " steps of run.dt_s (" + str(dt) + " s), got " + str(steps));
+  }
+  k.require(!run.scenario().empty(), "run.scenario", "expected a scenario name");
+  for (const unsigned char ch : run.scenario()) {
+    if (ch < 0x20 || ch == 0x7f) {
+      k.fail("run.scenario", "expected a printable name, got a control character");
+      break;
+    }
+  }
+  const auto& rb = c.robot();
+  k.require(rb.model() == "wam2", "robot.model",
+            "unknown robot model '" + printable(rb.model()) + "' (expected: wam2)");
+  if (rb.p3() * (rb.p1() - rb.p3()) <= rb.p2() * rb.p2()) {
+    k.fail("robot.p1", "M(q) is not positive definite: need p3 (p1 - p3) > p2^2");
+    return;  // the checks below divide by det M
+  }
+
+  const auto& pl = c.plant();
+  const auto& se = pl.sensors();
+  k.range("plant.sensors.velocity_cutoff_hz", se.velocity_cutoff_hz(), 0, 0.45 / dt, true,
+          "at most 0.45 / run.dt_s: below Nyquist, where the bilinear transform holds");
+  // The RK4 sub-step against the stiffest velocity-proportional torque of the true plant: the
+  // brake's damping, viscous friction and the slope f_s / v_s of the smooth Coulomb friction.
+  {
+    const auto& mm = pl.mismatch();
+    Wam2Params truth{rb.p1(), rb.p2(), rb.p3(), {rb.fd(0), rb.fd(1)}, {rb.fs(0), rb.fs(1)}};
+    if (!pl.ideal()) {
+      truth = {rb.p1() * mm.p1(), rb.p2() * mm.p2(), rb.p3() * mm.p3(),
+               {rb.fd(0) * mm.fd1(), rb.fd(1) * mm.fd2()}, {rb.fs(0) * mm.fs1(), rb.fs(1) * mm.fs2()}};
+    }
+    if (truth.p3 * (truth.p1 - truth.p3) > truth.p2 * truth.p2) {
+      std::array<double, 2> d{};
+      for (int i = 0; i < 2; ++i) {
+        d[i] = pl.brake().damping() + truth.fd[i] +
+               (pl.ideal() ? 0.0 : truth.fs[i] / pl.coulomb_smoothing());
+      }
+      const double lambda = stiffest_rate(truth, d);
+      const double h = dt / pl.substeps();
+      if (h * lambda > kRk4MaxStep) {
+        k.fail("plant.substeps",
+               "an RK4 sub-step of run.dt_s / substeps = " + str(h) + " s against the stiffest " +
+                   "rate of the plant's brake and friction, " + str(lambda) +
+                   " 1/s (brake.damping + f_d + f_s / coulomb_smoothing over the inertia), is " +
+                   str(h * lambda) + "; RK4 needs at most " + str(kRk4MaxStep) +
+                   ": expected substeps >= " + str(std::ceil(dt * lambda / kRk4MaxStep)) +
+                   " (or a wider plant.coulomb_smoothing, less plant.brake.damping)");
+      }
+    } else {
+      k.fail("plant.mismatch", "the true plant's M(q) is not positive definite: need "
+                               "p3 (p1 - p3) > p2^2 after the mismatch");
+    }
+  }
+  // The position quantum and noise of the sensors, in rad: beyond 0.01 rad the velocity estimate
+  // (a backward difference over dt) is noise far beyond anything the arm does, and the classifier's
+  // travel limits (counts of it) exceed the motions it tells apart.
+  for (int i = 0; i < n && !se.ideal(); ++i) {
+    const double count = se.noise_scale() * 2.0 * M_PI / (se.encoder_counts() * se.gear_ratio(i));
+    if (count > 0.01) {
+      k.fail("plant.sensors.gear_ratio",
+             "noise_scale / (encoder_counts x gear_ratio) makes one count " + str(count) +
+                 " rad on joint " + str(i + 1) + "; expected at most 0.01 rad");
+    } else if (count * se.noise_counts() > 0.01) {
+      k.fail("plant.sensors.noise_counts",
+             "noise_scale x noise_counts is " + str(count * se.noise_counts()) +
+                 " rad of position noise on joint " + str(i + 1) + "; expected at most 0.01 rad");
+    }
+  }
+
+  for (int i = 0; i < c.faults_size(); ++i) {
+    const auto& f = c.faults(i);
+    const std::string p = "faults[" + std::to_string(i) + "]";
+    k.require(f.has_joint() && f.joint() >= 1 && f.joint() <= n, p + ".joint",
+              "expected a joint in 1.." + std::to_string(n) +
+                  (f.has_joint() ? ", got " + std::to_string(f.joint()) : ", got none"));
+    k.require(f.type() != config::FAULT_TYPE_UNSPECIFIED, p + ".type",
+              "expected FREE_SWINGING, LOCKED, RAMP or SATURATED");
+    if (f.has_onset_s() && f.onset_s() > run.duration_s()) {
+      k.fail(p + ".onset_s", "expected an onset within the run (run.duration_s " +
+                                 str(run.duration_s()) + "), got " + str(f.onset_s()));
+    }
+  }
+
+  // The estimators integrate by explicit Euler at dt: the seed observer's proportional term
+  // (K0 + I) e of eq. (14) and the momentum observer's z' = K_I (zeta - z) are stable only
+  // while their gain times dt is below 2.
+  const auto& id = c.identifier();
+  for (int i = 0; i < n; ++i) {
+    if ((id.k0(i) + 1) * dt >= 2) {
+      k.fail("identifier.k0", "expected (k0 + 1) run.dt_s < 2 (explicit Euler of eq. 14), got " +
+                                  str((id.k0(i) + 1) * dt) + " on joint " + str(i + 1));
+    }
+    if (id.momentum_gain(i) * dt >= 2) {
+      k.fail("identifier.momentum_gain", "expected momentum_gain run.dt_s < 2 (explicit Euler), "
+                                         "got " + str(id.momentum_gain(i) * dt) + " on joint " +
+                                             str(i + 1));
+    }
+  }
+
+  const auto& su = c.supervisor();
+  const auto& cl = su.classifier();
+  k.require(cl.max_window_s() >= cl.min_window_s(), "supervisor.classifier.max_window_s",
+            "expected at least min_window_s (" + str(cl.min_window_s()) + "), got " +
+                str(cl.max_window_s()));
+  k.require(cl.max_window_s() >= cl.locked_min_window_s(), "supervisor.classifier.max_window_s",
+            "expected at least locked_min_window_s (" + str(cl.locked_min_window_s()) +
+                ": the window locked and unknown need), got " + str(cl.max_window_s()));
+  const double samples = window_samples(cl.max_window_s(), dt, cl.decimation());
+  const double bytes = classifier_bytes(n, samples);
+  if (samples > kMaxWindowSamples) {
+    k.fail("supervisor.classifier.max_window_s",
+           "a window of " + str(samples) + " samples (max_window_s / (run.dt_s x decimation)), " +
+               str(bytes / 1e6) + " MB, evaluated whole every classify period; expected at most " +
+               str(kMaxWindowSamples) + " samples (a longer decimation or a shorter window)");
+  } else if (bytes > run_memory_limit()) {
+    k.fail("supervisor.classifier.max_window_s",
+           "the run would allocate " + str(bytes / 1e6) + " MB for the classifier's window; " +
+               "expected at most " + str(run_memory_limit() / 1e6) + " MB");
+  }
+  k.require(c.dds().service_timeout_ms() >= c.dds().heartbeat_period_ms(),
+            "dds.service_timeout_ms",
+            "expected at least dds.heartbeat_period_ms (" + str(c.dds().heartbeat_period_ms()) +
+                "), got " + str(c.dds().service_timeout_ms()));
+  std::array<bool, 8> ruled{};
+  for (int i = 0; i < su.responses_size(); ++i) {
+    const auto& r = su.responses(i);
+    const std::string p = "supervisor.responses[" + std::to_string(i) + "]";
+    k.require(r.fault_class() != config::CLASS_UNSPECIFIED, p + ".fault_class", "expected a class");
+    k.require(r.action() != config::ACTION_UNSPECIFIED, p + ".action", "expected an action");
+    k.require(r.severity() != config::SEVERITY_UNSPECIFIED, p + ".severity",
+              "expected INFO, WARNING or CRITICAL");
+    const int cls = static_cast<int>(r.fault_class());
+    if (cls > 0 && cls < static_cast<int>(ruled.size())) {
+      k.require(!ruled[cls], p + ".fault_class",
+                "a second rule for " + config::FaultClass_Name(r.fault_class()));
+      ruled[cls] = true;
+    }
   }
 }
 
@@ -89,140 +353,23 @@ SystemParams ConfigBuilder::build() const {
   const Config c = config();
   const int n = 2;  // the only built-in robot is the two-link WAM
   Checker k(*this, n);
-
+  k.fields(c, "", false);
+  // The checks across fields read fields the pass above found valid.
+  if (k.ok()) check_across_fields(k, c, n);
   const auto& run = c.run();
-  k.require(!run.scenario().empty(), "run.scenario", "expected a scenario name");
-  k.range("run.duration_s", run.duration_s(), 0, 1e6, true);
-  k.range("run.dt_s", run.dt_s(), 0, 0.1, true);
-
   const auto& rb = c.robot();
-  k.require(rb.model() == "wam2", "robot.model",
-            "unknown robot model '" + rb.model() + "' (expected: wam2)");
-  k.positive("robot.p1", rb.p1());
-  k.positive("robot.p2", rb.p2());
-  k.positive("robot.p3", rb.p3());
-  if (rb.p3() * (rb.p1() - rb.p3()) <= rb.p2() * rb.p2()) {
-    k.fail("robot.p1", "M(q) is not positive definite: need p3 (p1 - p3) > p2^2");
-  }
-  k.joints_nonneg("robot.fd", rb.fd());
-  k.joints_nonneg("robot.fs", rb.fs());
-  k.nonneg("robot.coulomb_smoothing", rb.coulomb_smoothing());
-
   const auto& pl = c.plant();
-  k.range("plant.substeps", pl.substeps(), 1, 1000);
-  k.positive("plant.coulomb_smoothing", pl.coulomb_smoothing());
   const auto& mm = pl.mismatch();
-  for (auto [name, v] : {std::pair{"p1", mm.p1()}, {"p2", mm.p2()}, {"p3", mm.p3()},
-                         {"fd1", mm.fd1()}, {"fd2", mm.fd2()}, {"fs1", mm.fs1()},
-                         {"fs2", mm.fs2()}}) {
-    k.range(std::string("plant.mismatch.") + name, v, 0, 100, true);
-  }
-  k.joints_nonneg("plant.brake.max_torque", pl.brake().max_torque());
-  k.positive("plant.brake.damping", pl.brake().damping());
-  k.positive("plant.brake.hold_speed", pl.brake().hold_speed());
-  k.joints_finite("plant.q0", pl.q0());
-  k.joints_finite("plant.dq0", pl.dq0());
   const auto& se = pl.sensors();
-  k.positive("plant.sensors.encoder_counts", se.encoder_counts());
-  k.joints_positive("plant.sensors.gear_ratio", se.gear_ratio());
-  k.nonneg("plant.sensors.noise_counts", se.noise_counts());
-  k.nonneg("plant.sensors.noise_scale", se.noise_scale());
-  k.range("plant.sensors.velocity_cutoff_hz", se.velocity_cutoff_hz(), 0,
-          0.45 / std::max(run.dt_s(), 1e-9), true);
-
   const auto& fdef = c.fault_defaults();
-  k.joints_finite("fault_defaults.ramp_slope", fdef.ramp_slope());
-  k.joints_positive("fault_defaults.saturated_tau_max", fdef.saturated_tau_max());
-  k.joints_nonneg("fault_defaults.onset_s", fdef.onset_s());
-  k.require(static_cast<size_t>(c.faults_size()) <= Plant::kMaxFaults, "faults",
-            "at most " + std::to_string(Plant::kMaxFaults) + " faults, got " +
-                std::to_string(c.faults_size()));
-  for (int i = 0; i < c.faults_size(); ++i) {
-    const auto& f = c.faults(i);
-    const std::string p = "faults[" + std::to_string(i) + "]";
-    k.require(f.has_joint() && f.joint() >= 1 && f.joint() <= n, p + ".joint",
-              "expected a joint in 1.." + std::to_string(n) +
-                  (f.has_joint() ? ", got " + std::to_string(f.joint()) : ", got none"));
-    k.require(f.type() != config::FAULT_TYPE_UNSPECIFIED, p + ".type",
-              "expected FREE_SWINGING, LOCKED, RAMP or SATURATED");
-    if (f.has_onset_s()) k.range(p + ".onset_s", f.onset_s(), 0, run.duration_s());
-    if (f.has_slope()) k.range(p + ".slope", f.slope(), -INFINITY, INFINITY);
-    if (f.has_tau_max()) k.positive(p + ".tau_max", f.tau_max());
-  }
-
   const auto& co = c.controller();
-  k.joints_nonneg("controller.kp", co.kp());
-  k.joints_nonneg("controller.kd", co.kd());
-  k.joints_positive("controller.torque_limit", co.torque_limit());
-  k.nonneg("controller.amplitude", co.amplitude());
-  k.nonneg("controller.frequency", co.frequency());
-  k.positive("controller.stop_time_s", co.stop_time_s());
-  k.positive("controller.time_scale_rate", co.time_scale_rate());
-
   const auto& de = c.detector();
-  k.positive("detector.alpha", de.alpha());
-  k.positive("detector.beta", de.beta());
-  k.joints_positive("detector.mu", de.mu());
-  k.range("detector.persistence", de.persistence(), 1, 1e6);
-  k.range("detector.isolation_window_s", de.isolation_window_s(), 0, 10);
-  k.range("detector.isolation_persistence_s", de.isolation_persistence_s(), 0, 1);
-
   const auto& id = c.identifier();
-  k.require(id.method() != config::METHOD_UNSPECIFIED, "identifier.method",
-            "expected SEED_OBSERVER or MOMENTUM_OBSERVER");
-  k.require(id.start() != config::START_UNSPECIFIED, "identifier.start",
-            "expected AT_DETECTION or ALWAYS");
-  k.joints_nonneg("identifier.k0", id.k0());
-  k.joints_nonneg("identifier.k1", id.k1());
-  k.joints_positive("identifier.momentum_gain", id.momentum_gain());
-
   const auto& su = c.supervisor();
-  k.range("supervisor.latency_steps", su.latency_steps(), 0, 1e6);
-  k.range("supervisor.classify_period_steps", su.classify_period_steps(), 1, 1e6);
-  k.range("supervisor.min_time_scale", su.min_time_scale(), 0, 1, true);
   const auto& cl = su.classifier();
-  k.nonneg("supervisor.classifier.settle_s", cl.settle_s());
-  k.positive("supervisor.classifier.min_window_s", cl.min_window_s());
-  k.range("supervisor.classifier.max_window_s", cl.max_window_s(), cl.min_window_s(), 3600);
-  k.range("supervisor.classifier.decimation", cl.decimation(), 1, 1e4);
-  k.positive("supervisor.classifier.abs_tolerance", cl.abs_tolerance());
-  k.nonneg("supervisor.classifier.rel_tolerance", cl.rel_tolerance());
-  k.positive("supervisor.classifier.ramp_min_t_stat", cl.ramp_min_t_stat());
-  k.range("supervisor.classifier.saturation_min_fraction", cl.saturation_min_fraction(), 0, 1);
-  k.positive("supervisor.classifier.locked_max_speed", cl.locked_max_speed());
-  k.nonneg("supervisor.classifier.locked_min_tau_std", cl.locked_min_tau_std());
-  k.nonneg("supervisor.classifier.locked_travel_counts", cl.locked_travel_counts());
-  k.nonneg("supervisor.classifier.noise_floor_fs_fraction", cl.noise_floor_fs_fraction());
-  k.positive("supervisor.classifier.locked_min_window_s", cl.locked_min_window_s());
-  k.nonneg("supervisor.classifier.locked_onset_speed", cl.locked_onset_speed());
-  k.positive("supervisor.classifier.ramp_min_slope", cl.ramp_min_slope());
-  k.positive("supervisor.classifier.ramp_exclusion_z", cl.ramp_exclusion_z());
-  k.positive("supervisor.classifier.ramp_max_slope", cl.ramp_max_slope());
-  k.nonneg("supervisor.classifier.ramp_max_onset_lead_s", cl.ramp_max_onset_lead_s());
-  k.range("supervisor.commit_probability", su.commit_probability(), 0.5, 1);
-  k.range("supervisor.commit_after", su.commit_after(), 1, 1000);
-  k.range("supervisor.revise_probability", su.revise_probability(), 0.5, 1);
-  k.range("supervisor.revise_after", su.revise_after(), 1, 1000);
-  k.range("supervisor.candidate_min_probability", su.candidate_min_probability(), 0, 0.5);
-  k.nonneg("supervisor.release_after_s", su.release_after_s());
-  k.positive("supervisor.rest_speed", su.rest_speed());
-  k.positive("supervisor.watch_travel_counts", su.watch_travel_counts());
-  k.nonneg("supervisor.classifier.bic_penalty", cl.bic_penalty());
-  for (int i = 0; i < su.responses_size(); ++i) {
-    const auto& r = su.responses(i);
-    const std::string p = "supervisor.responses[" + std::to_string(i) + "]";
-    k.require(r.fault_class() != config::CLASS_UNSPECIFIED, p + ".fault_class", "expected a class");
-    k.require(r.action() != config::ACTION_UNSPECIFIED, p + ".action", "expected an action");
-    k.require(r.severity() != config::SEVERITY_UNSPECIFIED, p + ".severity",
-              "expected INFO, WARNING or CRITICAL");
-  }
-  k.range("dds.domain", c.dds().domain(), 0, 232);
-  k.require(run.mode() == "lockstep" || run.mode() == "realtime", "run.mode",
+  RunMode mode = RunMode::kLockstep;
+  k.require(parse_run_mode(run.mode(), mode), "run.mode",
             "unknown mode '" + run.mode() + "' (expected: lockstep, realtime)");
-  k.range("plant.command_miss_limit", c.plant().command_miss_limit(), 1, 1e6);
-  k.range("dds.heartbeat_period_ms", c.dds().heartbeat_period_ms(), 0, 1e4, true);
-  k.range("dds.service_timeout_ms", c.dds().service_timeout_ms(), c.dds().heartbeat_period_ms(),
-          1e5, true);
   k.done();
 
   SystemParams s;
@@ -274,7 +421,7 @@ SystemParams ConfigBuilder::build() const {
   for (const auto& f : c.faults()) {
     FaultSpec spec;
     spec.joint = f.joint() - 1;
-    spec.type = to_fault_type(f.type());
+    spec.type = core_fault_type(f.type());
     spec.onset_s = f.has_onset_s() ? f.onset_s() : fdef.onset_s(spec.joint);
     spec.slope = f.has_slope() ? f.slope() : fdef.ramp_slope(spec.joint);
     spec.tau_max = f.has_tau_max() ? f.tau_max() : fdef.saturated_tau_max(spec.joint);
@@ -301,13 +448,11 @@ SystemParams ConfigBuilder::build() const {
       std::max(1, static_cast<int>(std::llround(de.isolation_persistence_s() / s.dt)));
 
   s.identifier.dt = s.dt;
-  s.identifier.method = id.method() == config::MOMENTUM_OBSERVER
-                            ? IdentifierMethod::kMomentumObserver
-                            : IdentifierMethod::kSeedObserver;
+  s.identifier.method = core_identifier_method(id.method());
   s.identifier.k0 = to_vec(id.k0());
   s.identifier.k1 = to_vec(id.k1());
   s.identifier.momentum_gain = to_vec(id.momentum_gain());
-  s.identifier_always_on = id.start() == config::ALWAYS;
+  s.identifier_always_on = core_identifier_always_on(id.start());
 
   SupervisorParams& sp = s.supervisor;
   sp.dt = s.dt;
@@ -352,7 +497,7 @@ SystemParams ConfigBuilder::build() const {
                    std::sqrt(16 * cf.locked_max_travel[i] * s.model.fs[i] / std::max(m_min, 1e-6)));
       // A still joint's velocity estimate dithers by more than the friction's smoothing speed,
       // so its estimated torque swings by a part of f_s: the tolerance floor.
-      if (!sen.ideal) cf.noise_floor[i] = cl.noise_floor_fs_fraction() * s.model.fs[i];
+      cf.noise_floor[i] = sen.ideal ? 0.0 : cl.noise_floor_fs_fraction() * s.model.fs[i];
       sp.watch_travel[i] = su.watch_travel_counts() * q + noise + 1e-5;
     }
   }
@@ -370,18 +515,259 @@ SystemParams ConfigBuilder::build() const {
   cf.bic_penalty = cl.bic_penalty();
   for (auto& r : sp.rules) r = ResponseRule{Action::kControlledStop, Severity::kCritical};
   for (const auto& r : su.responses()) {
-    ResponseRule rule;
-    rule.action = static_cast<Action>(r.action() == config::NONE ? 0 : static_cast<int>(r.action()));
-    rule.severity = static_cast<Severity>(static_cast<int>(r.severity()) - 1);
-    sp.rules[static_cast<int>(r.fault_class())] = rule;
+    sp.rules[static_cast<int>(core_fault_class(r.fault_class()))] =
+        ResponseRule{core_action(r.action()), core_severity(r.severity())};
   }
-  s.mode = run.mode();
+  s.mode = mode;
   s.command_miss_limit = c.plant().command_miss_limit();
   s.dds_domain = c.dds().domain();
   s.dds_profile_file = c.dds().profile_file();
   s.heartbeat_period_s = c.dds().heartbeat_period_ms() * 1e-3;
   s.service_timeout_s = c.dds().service_timeout_ms() * 1e-3;
+  if (const std::string unset = unset_params(s); !unset.empty()) {
+    throw std::logic_error("configuration: build() left unset: " + unset);
+  }
   return s;
+}
+
+SystemParams default_params() { return ConfigBuilder().build(); }
+
+double estimated_run_bytes(const SystemParams& p) {
+  const ClassifierParams& c = p.supervisor.classifier;
+  return classifier_bytes(static_cast<int>(p.plant.q0.size()),
+                          window_samples(c.max_window_s, c.dt, c.decimation));
+}
+
+std::string unset_params(const SystemParams& p) {
+  std::string out;
+  const int n = static_cast<int>(p.plant.q0.size());
+  auto number = [&](const char* name, double v) {
+    if (std::isnan(v)) out += (out.empty() ? "" : ", ") + std::string(name);
+  };
+  auto count = [&](const char* name, int64_t v) {
+    if (v < 0) out += (out.empty() ? "" : ", ") + std::string(name);
+  };
+  auto joints = [&](const char* name, const Vec& v) {
+    bool bad = v.size() != n || n == 0;
+    for (int i = 0; i < v.size(); ++i) bad |= std::isnan(v[i]);
+    if (bad) out += (out.empty() ? "" : ", ") + std::string(name);
+  };
+  auto first_n = [&](const char* name, const std::array<double, kMaxJoints>& a) {
+    for (int i = 0; i < n && i < kMaxJoints; ++i) {
+      if (std::isnan(a[i])) {
+        out += (out.empty() ? "" : ", ") + std::string(name);
+        return;
+      }
+    }
+  };
+  number("duration_s", p.duration_s);
+  number("dt", p.dt);
+  count("steps", p.steps);
+  number("model.p1", p.model.p1);
+  number("model.p2", p.model.p2);
+  number("model.p3", p.model.p3);
+  for (double v : {p.model.fd[0], p.model.fd[1], p.model.fs[0], p.model.fs[1]}) {
+    number("model.fd/fs", v);
+  }
+  number("truth.p1", p.truth.p1);
+  number("truth.p2", p.truth.p2);
+  number("truth.p3", p.truth.p3);
+  for (double v : {p.truth.fd[0], p.truth.fd[1], p.truth.fs[0], p.truth.fs[1]}) {
+    number("truth.fd/fs", v);
+  }
+  number("coulomb_smoothing", p.coulomb_smoothing);
+  number("model_coulomb_smoothing", p.model_coulomb_smoothing);
+  const PlantParams& pl = p.plant;
+  number("plant.dt", pl.dt);
+  count("plant.substeps", pl.substeps);
+  joints("plant.q0", pl.q0);
+  joints("plant.dq0", pl.dq0);
+  joints("plant.brake.max_torque", pl.brake.max_torque);
+  number("plant.brake.damping", pl.brake.damping);
+  number("plant.brake.hold_speed", pl.brake.hold_speed);
+  joints("plant.sensors.quantum", pl.sensors.quantum);
+  joints("plant.sensors.noise_std", pl.sensors.noise_std);
+  number("plant.sensors.velocity_cutoff_hz", pl.sensors.velocity_cutoff_hz);
+  const ControllerParams& co = p.controller;
+  number("controller.dt", co.dt);
+  joints("controller.kp", co.kp);
+  joints("controller.kd", co.kd);
+  joints("controller.torque_limit", co.torque_limit);
+  number("controller.amplitude", co.amplitude);
+  number("controller.frequency", co.frequency);
+  number("controller.stop_time_s", co.stop_time_s);
+  number("controller.time_scale_rate", co.time_scale_rate);
+  const DetectorParams& de = p.detector;
+  number("detector.dt", de.dt);
+  number("detector.alpha", de.alpha);
+  number("detector.beta", de.beta);
+  joints("detector.mu", de.mu);
+  count("detector.persistence", de.persistence);
+  count("detector.isolation_window_steps", de.isolation_window_steps);
+  count("detector.isolation_persistence", de.isolation_persistence);
+  const IdentifierParams& id = p.identifier;
+  number("identifier.dt", id.dt);
+  joints("identifier.k0", id.k0);
+  joints("identifier.k1", id.k1);
+  joints("identifier.momentum_gain", id.momentum_gain);
+  const SupervisorParams& su = p.supervisor;
+  number("supervisor.dt", su.dt);
+  count("supervisor.latency_steps", su.latency_steps);
+  count("supervisor.classify_period_steps", su.classify_period_steps);
+  number("supervisor.min_time_scale", su.min_time_scale);
+  number("supervisor.commit_probability", su.commit_probability);
+  count("supervisor.commit_after", su.commit_after);
+  number("supervisor.revise_probability", su.revise_probability);
+  count("supervisor.revise_after", su.revise_after);
+  number("supervisor.candidate_min_probability", su.candidate_min_probability);
+  number("supervisor.release_after_s", su.release_after_s);
+  number("supervisor.rest_speed", su.rest_speed);
+  first_n("supervisor.watch_travel", su.watch_travel);
+  number("supervisor.stop_time_s", su.stop_time_s);
+  number("supervisor.coulomb_smoothing", su.coulomb_smoothing);
+  number("supervisor.ramp_min_slope", su.ramp_min_slope);
+  number("supervisor.amplitude", su.amplitude);
+  number("supervisor.frequency", su.frequency);
+  const ClassifierParams& cl = su.classifier;
+  number("classifier.dt", cl.dt);
+  number("classifier.settle_s", cl.settle_s);
+  number("classifier.min_window_s", cl.min_window_s);
+  number("classifier.max_window_s", cl.max_window_s);
+  count("classifier.decimation", cl.decimation);
+  number("classifier.abs_tolerance", cl.abs_tolerance);
+  first_n("classifier.noise_floor", cl.noise_floor);
+  number("classifier.rel_tolerance", cl.rel_tolerance);
+  number("classifier.ramp_min_t_stat", cl.ramp_min_t_stat);
+  number("classifier.saturation_min_fraction", cl.saturation_min_fraction);
+  number("classifier.locked_max_speed", cl.locked_max_speed);
+  number("classifier.locked_min_tau_std", cl.locked_min_tau_std);
+  first_n("classifier.locked_max_travel", cl.locked_max_travel);
+  first_n("classifier.locked_onset_speed", cl.locked_onset_speed);
+  number("classifier.locked_min_window_s", cl.locked_min_window_s);
+  number("classifier.bic_penalty", cl.bic_penalty);
+  number("classifier.ramp_min_slope", cl.ramp_min_slope);
+  number("classifier.ramp_exclusion_z", cl.ramp_exclusion_z);
+  number("classifier.ramp_max_onset_lead_s", cl.ramp_max_onset_lead_s);
+  number("classifier.ramp_max_slope", cl.ramp_max_slope);
+  count("command_miss_limit", p.command_miss_limit);
+  count("dds_domain", p.dds_domain);
+  number("heartbeat_period_s", p.heartbeat_period_s);
+  number("service_timeout_s", p.service_timeout_s);
+  return out;
+}
+
+bool valid_utf8(const std::string& s) {
+  const auto* b = reinterpret_cast<const unsigned char*>(s.data());
+  const size_t n = s.size();
+  for (size_t i = 0; i < n;) {
+    const unsigned char c = b[i];
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    int len = 0;
+    uint32_t cp = 0, min = 0;
+    if ((c & 0xE0) == 0xC0) {
+      len = 2, cp = c & 0x1F, min = 0x80;
+    } else if ((c & 0xF0) == 0xE0) {
+      len = 3, cp = c & 0x0F, min = 0x800;
+    } else if ((c & 0xF8) == 0xF0) {
+      len = 4, cp = c & 0x07, min = 0x10000;
+    } else {
+      return false;
+    }
+    if (i + len > n) return false;
+    for (int j = 1; j < len; ++j) {
+      if ((b[i + j] & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (b[i + j] & 0x3F);
+    }
+    if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
+    i += len;
+  }
+  return true;
+}
+
+std::string printable(const std::string& s) {
+  const bool utf8 = valid_utf8(s);
+  std::string out;
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c < 0x20 || c == 0x7f || (c >= 0x80 && !utf8)) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02X", c);
+      out += buf;
+    } else {
+      out += ch;
+    }
+  }
+  return out;
+}
+
+// The tables: one row per value of the configuration's enum, UNSPECIFIED excluded.
+namespace {
+
+template <typename From, typename To, size_t N>
+To lookup(const std::array<std::pair<From, To>, N>& table, From v, const pb::EnumDescriptor* d) {
+  for (const auto& [from, to] : table) {
+    if (from == v) return to;
+  }
+  const auto* e = d->FindValueByNumber(static_cast<int>(v));
+  throw ConfigError(d->name() + " " + (e ? e->name() : std::to_string(static_cast<int>(v))) +
+                    " has no meaning here");
+}
+
+constexpr std::array<std::pair<config::FaultType, FaultType>, 4> kFaultTypeTable{{
+    {config::FREE_SWINGING, FaultType::kFreeSwinging},
+    {config::LOCKED, FaultType::kLocked},
+    {config::RAMP, FaultType::kRamp},
+    {config::SATURATED, FaultType::kSaturated},
+}};
+constexpr std::array<std::pair<config::FaultClass, FaultClass>, 5> kFaultClassTable{{
+    {config::CLASS_FREE_SWINGING, FaultClass::kFreeSwinging},
+    {config::CLASS_LOCKED, FaultClass::kLocked},
+    {config::CLASS_RAMP, FaultClass::kRamp},
+    {config::CLASS_SATURATED, FaultClass::kSaturated},
+    {config::CLASS_UNKNOWN, FaultClass::kUnknown},
+}};
+constexpr std::array<std::pair<config::Action, Action>, 6> kActionTable{{
+    {config::BRAKE_HOLD, Action::kBrakeHold},
+    {config::CUT_BRAKE_STOP, Action::kCutBrakeStop},
+    {config::DERATE, Action::kDerate},
+    {config::CONTINUE_HEALTHY, Action::kContinueHealthy},
+    {config::CONTROLLED_STOP, Action::kControlledStop},
+    {config::NONE, Action::kNone},
+}};
+constexpr std::array<std::pair<config::Severity, Severity>, 3> kSeverityTable{{
+    {config::INFO, Severity::kInfo},
+    {config::WARNING, Severity::kWarning},
+    {config::CRITICAL, Severity::kCritical},
+}};
+constexpr std::array<std::pair<config::IdentifierMethod, IdentifierMethod>, 2> kMethodTable{{
+    {config::SEED_OBSERVER, IdentifierMethod::kSeedObserver},
+    {config::MOMENTUM_OBSERVER, IdentifierMethod::kMomentumObserver},
+}};
+constexpr std::array<std::pair<config::IdentifierStart, bool>, 2> kStartTable{{
+    {config::AT_DETECTION, false},
+    {config::ALWAYS, true},
+}};
+
+}  // namespace
+
+FaultType core_fault_type(config::FaultType t) {
+  return lookup(kFaultTypeTable, t, config::FaultType_descriptor());
+}
+FaultClass core_fault_class(config::FaultClass c) {
+  return lookup(kFaultClassTable, c, config::FaultClass_descriptor());
+}
+Action core_action(config::Action a) { return lookup(kActionTable, a, config::Action_descriptor()); }
+Severity core_severity(config::Severity s) {
+  return lookup(kSeverityTable, s, config::Severity_descriptor());
+}
+IdentifierMethod core_identifier_method(config::IdentifierMethod m) {
+  return lookup(kMethodTable, m, config::IdentifierMethod_descriptor());
+}
+bool core_identifier_always_on(config::IdentifierStart s) {
+  return lookup(kStartTable, s, config::IdentifierStart_descriptor());
 }
 
 }  // namespace rfdi

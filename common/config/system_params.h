@@ -2,6 +2,8 @@
 // protobuf schema and what the simulation and the services consume. No protobuf here.
 #pragma once
 
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <string>
 
@@ -14,18 +16,42 @@
 
 namespace rfdi {
 
+// How the services run (rfdi sim ignores it). Lockstep: the plant waits for every step's answer,
+// so a run equals rfdi sim's; realtime: the plant is paced by the clock at 1/dt.
+enum class RunMode : uint8_t { kLockstep, kRealtime };
+inline constexpr std::array<RunMode, 2> kRunModes = {RunMode::kLockstep, RunMode::kRealtime};
+[[nodiscard]] constexpr const char* run_mode_name(RunMode m) {
+  switch (m) {
+    case RunMode::kLockstep: return "lockstep";
+    case RunMode::kRealtime: return "realtime";
+  }
+  return "?";
+}
+// The mode named `name`; false if there is none.
+[[nodiscard]] inline bool parse_run_mode(const std::string& name, RunMode& out) {
+  for (RunMode m : kRunModes) {
+    if (name == run_mode_name(m)) {
+      out = m;
+      return true;
+    }
+  }
+  return false;
+}
+
+// Built only by ConfigBuilder::build() (or rfdi::default_params()): no member holds a default of
+// its own (NaN, -1, empty until set), so deploy/config/defaults.pbtxt is the one copy.
 struct SystemParams {
   std::string scenario;
-  double duration_s = 60.0;
-  double dt = 0.001;
-  uint64_t seed = 1;
-  int64_t steps = 60000;
+  double duration_s = NAN;
+  double dt = NAN;
+  uint64_t seed = 0;
+  int64_t steps = -1;
 
   Wam2Params model;         // what every estimator and the controller use
   Wam2Params truth;         // the plant's robot (model x mismatch)
   bool plant_ideal = false; // the plant uses exactly the model (sgn friction)
-  double coulomb_smoothing = 0.002;        // the plant's
-  double model_coulomb_smoothing = 0.0;    // the estimators'; 0 = sgn
+  double coulomb_smoothing = NAN;        // the plant's
+  double model_coulomb_smoothing = NAN;  // the estimators'; 0 = sgn
   PlantParams plant;
   ControllerParams controller;
   DetectorParams detector;
@@ -33,12 +59,12 @@ struct SystemParams {
   bool identifier_always_on = false;
   SupervisorParams supervisor;
 
-  std::string mode = "lockstep";  // "lockstep" or "realtime" (the services; rfdi sim ignores it)
-  int command_miss_limit = 20;    // realtime: consecutive missed commands before the plant brakes
-  int dds_domain = 0;
+  RunMode mode = RunMode::kLockstep;
+  int command_miss_limit = -1;  // realtime: consecutive missed commands before the plant brakes
+  int dds_domain = -1;
   std::string dds_profile_file;
-  double heartbeat_period_s = 0.01;
-  double service_timeout_s = 0.05;
+  double heartbeat_period_s = NAN;
+  double service_timeout_s = NAN;
 };
 
 }  // namespace rfdi

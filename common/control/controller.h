@@ -11,19 +11,22 @@
 // Time is an argument: step() takes the sample's t. step() allocates nothing.
 #pragma once
 
+#include <cmath>
+
 #include "common/control/accommodation.h"
 #include "common/model/robot_model.h"
 #include "common/util/samples.h"
 
 namespace rfdi {
 
+// No defaults: unset (NaN, empty) until the configuration sets it (rfdi::default_params()).
 struct ControllerParams {
-  double dt = 0.001;
+  double dt = NAN;
   Vec kp, kd, torque_limit;
-  double amplitude = 0.8;
-  double frequency = 1.0;       // rad/s
-  double stop_time_s = 1.0;
-  double time_scale_rate = 0.5;  // 1/s
+  double amplitude = NAN;        // rad
+  double frequency = NAN;        // rad/s
+  double stop_time_s = NAN;
+  double time_scale_rate = NAN;  // 1/s
 };
 
 // The reference of one step.

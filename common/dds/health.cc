@@ -6,12 +6,13 @@
 #include <cerrno>
 
 #include "common/dds/names.h"
+#include "common/dds/translate.h"
 #include "idl/rfdiPubSubTypes.h"
 
 namespace rfdi::dds {
 namespace {
 
-std::string this_host() {
+std::string host_name() {
   char buf[64] = {};
   gethostname(buf, sizeof buf - 1);
   return buf;
@@ -19,10 +20,14 @@ std::string this_host() {
 
 }  // namespace
 
-bool HealthMonitor::process_gone(const Peer& p) {
-  static const std::string host = this_host();
-  if (p.last.host().to_string() != host || p.last.pid() == 0) return false;
-  return kill(static_cast<pid_t>(p.last.pid()), 0) != 0 && errno == ESRCH;
+const std::string& HealthMonitor::this_host() {
+  static const std::string host = host_name();
+  return host;
+}
+
+bool HealthMonitor::process_gone(uint32_t pid) {
+  if (pid == 0) return false;
+  return kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH;
 }
 
 HealthWriter::HealthWriter(Node& node, const std::string& name, double period_s)
@@ -30,7 +35,7 @@ HealthWriter::HealthWriter(Node& node, const std::string& name, double period_s)
       period_(std::chrono::nanoseconds(static_cast<int64_t>(period_s * 1e9))) {
   beat_.name(name);
   beat_.pid(static_cast<uint32_t>(getpid()));
-  beat_.host(this_host());
+  beat_.host(HealthMonitor::this_host());
   beat_.state(msg::STARTING);
   beat_.last_step(-1);
 }
@@ -50,27 +55,26 @@ std::chrono::nanoseconds HealthWriter::until_due(Clock::time_point now) const {
                   std::chrono::duration_cast<std::chrono::nanoseconds>(last_ + period_ - now));
 }
 
-HealthMonitor::HealthMonitor(Node& node)
-    : reader_(node.reader<msg::HeartbeatPubSubType>(topic::kHealth, profile::kHealthReader)) {}
+HealthMonitor::HealthMonitor(Node& node, Clock::duration timeout, const WireBounds& bounds)
+    : reader_(node.reader<msg::HeartbeatPubSubType>(topic::kHealth, profile::kHealthReader)),
+      watch_(this_host(), timeout, &HealthMonitor::process_gone),
+      bounds_(bounds) {}
 
-Clock::duration HealthMonitor::update(Clock::time_point now) {
-  Clock::duration stall{0};
-  if (wake_by_ != Clock::time_point{} && now - wake_by_ > std::chrono::milliseconds(5)) {
-    stall = now - wake_by_;
-    for (auto& [name, p] : peers_) p.seen += stall;
-  }
-  wake_by_ = {};
-  drain(reader_, buf_, [&](const msg::Heartbeat& h) {
-    Peer& p = peers_[h.name().to_string()];
-    p.last = h;
-    p.seen = now;
+Clock::duration HealthMonitor::update(Clock::time_point now,
+                                      const std::function<void(const std::string&)>& on_reject) {
+  const auto before = watch_.discounted();
+  watch_.begin(now);
+  drain_info(reader_, buf_, [&](const msg::Heartbeat& h, const fdds::SampleInfo& info) {
+    const std::string why = check(h, bounds_);
+    if (!why.empty()) {
+      ++malformed_;
+      if (on_reject) on_reject(why);
+      return;
+    }
+    const std::string bad = watch_.beat(h, participant_of(info), now);
+    if (!bad.empty() && on_reject) on_reject(bad);
   });
-  return stall;
-}
-
-const HealthMonitor::Peer* HealthMonitor::peer(const std::string& name) const {
-  auto it = peers_.find(name);
-  return it == peers_.end() ? nullptr : &it->second;
+  return watch_.discounted() - before;
 }
 
 }  // namespace rfdi::dds

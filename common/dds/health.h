@@ -4,16 +4,17 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 
 #include "common/dds/node.h"
 #include "common/dds/outbox.h"
+#include "common/dds/peer_watch.h"
+#include "common/dds/translate.h"
 #include "idl/rfdi.h"
 
 namespace rfdi::dds {
-
-using Clock = std::chrono::steady_clock;
 
 class HealthWriter {
  public:
@@ -36,30 +37,33 @@ class HealthWriter {
   Clock::time_point last_{};
 };
 
-// Watches the heartbeats of other services.
+// Watches the heartbeats of other services: rfdi/health read into a PeerWatch (peer_watch.h).
 class HealthMonitor {
  public:
-  struct Peer {
-    msg::Heartbeat last;
-    Clock::time_point seen{};
-  };
-  explicit HealthMonitor(Node& node);
-  // Takes the waiting heartbeats. If the watcher woke more than 5 ms after the time it gave
-  // waiting_until(), that stall was its own (the machine or the VM paused it): the peers'
-  // silence over it is not counted against them. Returns the time so discounted.
-  Clock::duration update(Clock::time_point now);
-  // The watcher is about to wait until at most `t`.
-  void waiting_until(Clock::time_point t) { wake_by_ = t; }
-  [[nodiscard]] const Peer* peer(const std::string& name) const;
-  // True if the peer runs on this host and its process no longer exists: a crash seen at once,
-  // without waiting for its heartbeat to time out.
-  [[nodiscard]] static bool process_gone(const Peer& p);
+  using Peer = PeerWatch::Peer;
+  // `timeout`: how long a peer may be silent before it is lost; `bounds`: the run's (for the
+  // heartbeat's step counts).
+  HealthMonitor(Node& node, Clock::duration timeout, const WireBounds& bounds);
+  // Takes the waiting heartbeats (the watcher's loop calls it every time round: see
+  // PeerWatch::begin). Returns the time discounted as the watcher's own stall.
+  // Rejected heartbeats (malformed, or naming a service from a process that is not it) are
+  // passed to on_reject with the reason.
+  Clock::duration update(Clock::time_point now,
+                         const std::function<void(const std::string&)>& on_reject = {});
+  [[nodiscard]] const Peer* peer(const std::string& name) const { return watch_.peer(name); }
+  [[nodiscard]] PeerWatch& watch() { return watch_; }
+  // Heartbeats rejected: malformed, or naming a service from a process that is not it.
+  [[nodiscard]] uint64_t rejected() const { return watch_.rejected() + malformed_; }
+  // True if process `pid` no longer exists on this host.
+  [[nodiscard]] static bool process_gone(uint32_t pid);
+  [[nodiscard]] static const std::string& this_host();
 
  private:
   fdds::DataReader* reader_;
   msg::Heartbeat buf_;
-  std::map<std::string, Peer> peers_;
-  Clock::time_point wake_by_{};
+  PeerWatch watch_;
+  WireBounds bounds_;
+  uint64_t malformed_ = 0;
 };
 
 }  // namespace rfdi::dds

@@ -60,9 +60,10 @@ inline constexpr int kSignature = 2;  // supervisor, recorder
 inline constexpr int kStatus = 2;     // controller, recorder (lockstep; nobody in realtime)
 }  // namespace readers
 
-// Writers of the alert topic in a whole system: the supervisor and the controller.
+// Writers of the alert topic in a whole system: the supervisor, the controller (for a lost
+// supervisor) and the plant (its watchdog).
 namespace writers {
-inline constexpr int kAlert = 2;
+inline constexpr int kAlert = 3;
 }  // namespace writers
 
 // Alert ids: the supervisor counts from 1; the controller (raising an alert when the supervisor

@@ -27,6 +27,8 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include "common/dds/peer_watch.h"
+
 namespace rfdi::dds {
 
 namespace fdds = eprosima::fastdds::dds;
@@ -148,6 +150,27 @@ class Node {
   std::exception_ptr failure_;  // thrown by once_ in a receive thread; set before failed_
   std::atomic<bool> failed_{false};
 };
+
+// The participant that wrote a sample (the GUID prefix of its publication handle).
+inline ParticipantId participant_of(const fdds::SampleInfo& info) {
+  ParticipantId id{};
+  for (size_t i = 0; i < id.size(); ++i) id[i] = info.publication_handle.value[i];
+  return id;
+}
+
+// Takes every sample waiting on `r`, calling on_sample(const T&, const SampleInfo&) for each
+// valid one. Returns how many were taken.
+template <typename T, typename F>
+int drain_info(fdds::DataReader* r, T& buffer, F&& on_sample) {
+  fdds::SampleInfo info;
+  int count = 0;
+  while (r->take_next_sample(&buffer, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+    if (!info.valid_data) continue;
+    ++count;
+    on_sample(static_cast<const T&>(buffer), static_cast<const fdds::SampleInfo&>(info));
+  }
+  return count;
+}
 
 // Takes every sample waiting on `r`, calling on_sample(const T&) for each valid one.
 // Returns how many were taken.

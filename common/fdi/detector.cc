@@ -15,6 +15,8 @@ Detector::Detector(const RobotModel& model, DetectorParams params)
   c1_ = g0_ - (1.0 - a_ * (1.0 + b * h)) / (b * b * h);  // int_0^h e^{-b(h-s)} s/h ds
   c0_ = g0_ - c1_;
   r_.eps = r_.dead_zone = x_ = s_prev_ = Vec::Zero(n_);
+  quiet_steps_ = static_cast<int64_t>(std::ceil(5.0 / (b * h)));
+  quiet_until_.fill(-1);
 }
 
 // The smooth part of the filter input: -N + M' q' + beta M q'.
@@ -33,7 +35,15 @@ const DetectorResult& Detector::step(const JointSample& s) {
   model_.mass_matrix(s.q, M);
   Vec sk;
   smooth_input(s, M, sk);
-  if (!started_) {
+  // A gap in the samples (a service that stalled or joined late): the filter's discretization
+  // holds for one step only, so it starts again from this sample, as at the first one; the
+  // latched detections stay.
+  const bool gap = started_ && s.k != last_k_ + 1;
+  if (gap) {
+    ++gaps_;
+    above_.fill(0);
+  }
+  if (!started_ || gap) {
     x_.noalias() = p_.alpha * M * s.dq;  // x(0) = alpha M(q0) q0'
     started_ = true;
   } else {
@@ -43,6 +53,7 @@ const DetectorResult& Detector::step(const JointSample& s) {
   r_.eps = x_;
   r_.eps.noalias() -= p_.alpha * M * s.dq;
   r_.k = s.k;
+  last_k_ = s.k;
   const bool after_other = last_detection_k_ >= 0 && s.k - last_detection_k_ <= p_.isolation_window_steps;
   const int needed = after_other ? std::max(p_.persistence, p_.isolation_persistence) : p_.persistence;
   bool any = false;
@@ -53,6 +64,10 @@ const DetectorResult& Detector::step(const JointSample& s) {
     const int sign = r_.eps[i] > 0 ? 1 : -1;
     above_[i] = r_.dead_zone[i] > 0.0 ? (sign == above_sign_[i] ? above_[i] + 1 : 1) : 0;
     above_sign_[i] = sign;
+    // A braked joint: the brake's torque is not in the model, so the residual cannot tell a
+    // fault there; nor while the filter forgets it after the release (five time constants).
+    if (s.braked[i]) quiet_until_[i] = s.k + quiet_steps_;
+    if (s.k <= quiet_until_[i]) above_[i] = 0;
     r_.new_detection[i] = !r_.detected[i] && above_[i] >= needed;
     if (r_.new_detection[i]) r_.detected[i] = any = true;
   }

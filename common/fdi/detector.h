@@ -15,29 +15,34 @@
 //
 // Dead zone, eq. (28): D[eps_i] = |eps_i| if |eps_i| > mu_i, else 0. A joint is detected when
 // D[eps_i] > 0 for `persistence` consecutive samples (more just after another joint's detection:
-// see DetectorParams' isolation); the detection is latched.
+// see DetectorParams' isolation); the detection is latched. A braked joint is not detected (the
+// brake's torque is not in the model), nor for five filter time constants after its release.
+// A gap in the step numbers restarts the filter from that sample.
 //
 // step() allocates nothing.
 #pragma once
+
+#include <cmath>
 
 #include "common/model/robot_model.h"
 #include "common/util/samples.h"
 
 namespace rfdi {
 
+// No defaults: unset (NaN, -1, empty) until the configuration sets it (rfdi::default_params()).
 struct DetectorParams {
-  double dt = 0.001;
-  double alpha = 1.0;
-  double beta = 150.0;
+  double dt = NAN;
+  double alpha = NAN;
+  double beta = NAN;
   Vec mu;              // N*m [per joint]
-  int persistence = 1;
+  int persistence = -1;
   // Isolation: a joint that crosses its threshold within isolation_window_steps after another
   // joint's detection is detected only once it has stayed above for isolation_persistence
   // samples of one sign. A joint that stops dead (a lock) makes the others' velocities jump, which
   // the filtered velocity estimate follows late, so their residuals ring for the filter's
   // settling time, each lobe shorter than that; a fault of their own keeps them above. 0: off.
-  int isolation_window_steps = 0;
-  int isolation_persistence = 1;
+  int isolation_window_steps = -1;
+  int isolation_persistence = -1;
 };
 
 struct DetectorResult {
@@ -56,6 +61,8 @@ class Detector {
   const DetectorResult& step(const JointSample& s);
   [[nodiscard]] const DetectorResult& result() const { return r_; }
   [[nodiscard]] const DetectorParams& params() const { return p_; }
+  // Gaps in the samples so far (each restarted the filter).
+  [[nodiscard]] int64_t gaps() const { return gaps_; }
 
  private:
   void smooth_input(const JointSample& s, const Mat& M, Vec& out) const;
@@ -68,6 +75,10 @@ class Detector {
   Vec x_, s_prev_;
   std::array<int, kMaxJoints> above_{}, above_sign_{};
   int64_t last_detection_k_ = -1;
+  int64_t last_k_ = -1;
+  int64_t gaps_ = 0;
+  int64_t quiet_steps_ = 0;
+  std::array<int64_t, kMaxJoints> quiet_until_{};
   DetectorResult r_;
 };
 

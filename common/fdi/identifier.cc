@@ -141,4 +141,29 @@ std::unique_ptr<Identifier> make_identifier(const RobotModel& model, const Ident
   return std::make_unique<MomentumObserver>(model, p);
 }
 
+IdentifierStage::IdentifierStage(const RobotModel& model, IdentifierParams params, bool always_on)
+    : model_(model), p_(std::move(params)), always_on_(always_on), id_(make_identifier(model_, p_)) {}
+
+const Signature& IdentifierStage::step(const JointSample& s, const DetectorResult& det) {
+  started_now_ = false;
+  if (last_k_ >= 0 && s.k != last_k_ + 1) {
+    ++gaps_;
+    if (id_->started()) {
+      id_ = make_identifier(model_, p_);  // allocates: only after a gap, never in a normal run
+      id_->start(s);
+      started_now_ = true;
+    }
+  }
+  last_k_ = s.k;
+  if (!id_->started()) {
+    bool any = always_on_;
+    for (int i = 0; i < model_.dof() && !any; ++i) any = det.new_detection[i] || det.detected[i];
+    if (any) {
+      id_->start(s);
+      started_now_ = true;
+    }
+  }
+  return id_->step(s);
+}
+
 }  // namespace rfdi

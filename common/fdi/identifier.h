@@ -16,9 +16,11 @@
 // Both take each sample's tau_applied as the torque over [k-1, k]. step() allocates nothing.
 #pragma once
 
+#include <cmath>
 #include <memory>
 #include <string_view>
 
+#include "common/fdi/detector.h"
 #include "common/model/robot_model.h"
 #include "common/util/samples.h"
 
@@ -27,8 +29,9 @@ namespace rfdi {
 enum class IdentifierMethod { kSeedObserver, kMomentumObserver };
 [[nodiscard]] std::string_view identifier_method_name(IdentifierMethod m);
 
+// No defaults: unset (NaN, empty) until the configuration sets it (rfdi::default_params()).
 struct IdentifierParams {
-  double dt = 0.001;
+  double dt = NAN;
   IdentifierMethod method = IdentifierMethod::kSeedObserver;
   Vec k0, k1;          // seed eq. (30) [per joint]
   Vec momentum_gain;   // K_I [per joint], 1/s
@@ -57,5 +60,28 @@ class Identifier {
 // Throws std::invalid_argument on bad parameters.
 [[nodiscard]] std::unique_ptr<Identifier> make_identifier(const RobotModel& model,
                                                           const IdentifierParams& p);
+
+// When the observer runs, one rule for rfdi sim and the identifier service: from the first sample
+// if `always_on`, else from the first detection on any joint (T_f, the seed's start). A gap in the
+// step numbers (a stalled or restarted service upstream) starts it again from the sample after
+// the gap, if it had started: its integration holds for one step only.
+class IdentifierStage {
+ public:
+  IdentifierStage(const RobotModel& model, IdentifierParams params, bool always_on);
+  // Sample s with the detector's result of the same step.
+  const Signature& step(const JointSample& s, const DetectorResult& det);
+  [[nodiscard]] const Identifier& identifier() const { return *id_; }
+  // True on the step the observer (re)started.
+  [[nodiscard]] bool started_now() const { return started_now_; }
+  [[nodiscard]] int64_t gaps() const { return gaps_; }
+
+ private:
+  const RobotModel& model_;
+  IdentifierParams p_;
+  bool always_on_;
+  std::unique_ptr<Identifier> id_;
+  int64_t last_k_ = -1, gaps_ = 0;
+  bool started_now_ = false;
+};
 
 }  // namespace rfdi

@@ -9,6 +9,7 @@
 // Dimensions: q, dq are n-vectors; matrices n x n; torques N*m.
 #pragma once
 
+#include <cmath>
 #include <memory>
 #include <string>
 
@@ -57,13 +58,14 @@ class RobotModel {
   double smoothing_speed_ = 0.002;
 };
 
-// Parameters of the seed's eq. (26).
+// Parameters of the seed's eq. (26). No defaults: NaN until the configuration sets them
+// (robot in deploy/config/defaults.pbtxt; rfdi::default_params().model).
 struct Wam2Params {
-  double p1 = 1.35;    // kg*m^2
-  double p2 = 0.0529;  // kg*m^2
-  double p3 = 0.2502;  // kg*m^2
-  double fd[2] = {0.8838, 0.66285};  // N*m*s
-  double fs[2] = {1.50246, 0.7074};  // N*m
+  double p1 = NAN;  // kg*m^2
+  double p2 = NAN;  // kg*m^2
+  double p3 = NAN;  // kg*m^2
+  double fd[2] = {NAN, NAN};  // N*m*s
+  double fs[2] = {NAN, NAN};  // N*m
 };
 
 // The two-link planar WAM of the seed, eq. (26). No gravity in the plane of motion.

@@ -223,6 +223,7 @@ void Plant::step(const TorqueCommand& cmd) {
   truth_.zeta = zeta_sum / (6.0 * p_.substeps);
   truth_.brake_torque = brake_sum / (6.0 * p_.substeps);
   sample_.tau_applied = tau_cmd_;
+  for (int i = 0; i < n_; ++i) sample_.braked[i] = brake_cmd_[i];
   measure(/*first=*/false);
   compute_truth_state();
 }

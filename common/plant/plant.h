@@ -24,6 +24,7 @@
 // step() allocates nothing; construction throws std::invalid_argument on bad parameters.
 #pragma once
 
+#include <cmath>
 #include <memory>
 #include <random>
 #include <vector>
@@ -34,27 +35,30 @@
 
 namespace rfdi {
 
+// The parameter structs hold no defaults: every member is unset (NaN, -1, empty) until the
+// configuration sets it (deploy/config/defaults.pbtxt; rfdi::default_params() in
+// common/config/config.h gives the configured defaults).
 struct SensorParams {
   bool ideal = false;
   Vec quantum;            // rad per count [per joint]; 0 = no quantization
   Vec noise_std;          // rad [per joint]
-  double velocity_cutoff_hz = 25.0;
+  double velocity_cutoff_hz = NAN;
 };
 
 struct BrakeParams {
   Vec max_torque;         // N*m [per joint]
-  double damping = 200.0; // N*m*s/rad
-  double hold_speed = 0.002;
+  double damping = NAN;   // N*m*s/rad
+  double hold_speed = NAN;  // rad/s
 };
 
 struct PlantParams {
-  double dt = 0.001;
-  int substeps = 4;
+  double dt = NAN;
+  int substeps = -1;
   Vec q0, dq0;
   BrakeParams brake;
   SensorParams sensors;
   std::vector<FaultSpec> faults;
-  uint64_t seed = 1;
+  uint64_t seed = 0;
 };
 
 class Plant {

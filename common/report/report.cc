@@ -1,10 +1,16 @@
 #include "common/report/report.h"
 
+#include <fcntl.h>
+#include <limits.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <stdexcept>
+#include <utility>
 
 namespace rfdi {
 namespace {
@@ -164,19 +170,165 @@ Json make_report(const SystemParams& p, const std::string& mode, int64_t steps,
   return r;
 }
 
+// Output files (output.h).
+namespace {
+
+// `path` through its symlinks, as the kernel follows them (at most 40): where its data lands. A
+// link's relative target is taken from the link's directory. Stops at what is not a link (or
+// does not exist: a dangling link names the file it will create).
+std::string follow_links(const std::string& path) {
+  std::string p = path;
+  for (int hops = 0; hops <= 40; ++hops) {
+    struct stat st {};
+    if (lstat(p.c_str(), &st) != 0 || !S_ISLNK(st.st_mode)) return p;
+    std::string to(PATH_MAX, '\0');
+    const ssize_t n = readlink(p.c_str(), to.data(), to.size());
+    if (n <= 0) return p;
+    to.resize(static_cast<size_t>(n));
+    if (to[0] != '/') {
+      const auto slash = p.rfind('/');
+      to = (slash == std::string::npos ? std::string() : p.substr(0, slash + 1)) + to;
+    }
+    p = to;
+  }
+  throw std::runtime_error(path + ": too many levels of symbolic links");
+}
+
+std::string dir_of(const std::string& path) {
+  const auto slash = path.rfind('/');
+  if (slash == std::string::npos) return ".";
+  return slash == 0 ? "/" : path.substr(0, slash);
+}
+
+// Why `path` cannot be written, or "".
+std::string output_problem(const std::string& path) {
+  struct stat st {};
+  if (stat(path.c_str(), &st) == 0) {
+    if (S_ISDIR(st.st_mode)) return "is a directory";
+    if (S_ISSOCK(st.st_mode)) return "is a socket";
+    if (!S_ISREG(st.st_mode)) {
+      return access(path.c_str(), W_OK) == 0 ? "" : std::string("cannot write: ") + std::strerror(errno);
+    }
+  } else if (errno != ENOENT) {
+    return std::strerror(errno);
+  }
+  // A regular file, or none yet: a temporary file is made beside it and renamed.
+  std::string target;
+  try {
+    target = follow_links(path);
+  } catch (const std::exception&) {
+    return "too many levels of symbolic links";
+  }
+  const std::string dir = dir_of(target);
+  struct stat ds {};
+  if (stat(dir.c_str(), &ds) != 0) return "no directory " + dir + ": " + std::strerror(errno);
+  if (!S_ISDIR(ds.st_mode)) return dir + " is not a directory";
+  if (access(dir.c_str(), W_OK | X_OK) != 0) {
+    return "cannot create a file in " + dir + ": " + std::strerror(errno);
+  }
+  return "";
+}
+
+// What names the same file: device and inode if it exists, else its absolute path.
+std::string identity(const std::string& path, bool* char_device) {
+  struct stat st {};
+  *char_device = false;
+  if (stat(path.c_str(), &st) == 0) {
+    *char_device = S_ISCHR(st.st_mode);
+    return std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino);
+  }
+  const std::string target = follow_links(path);
+  char buf[PATH_MAX];
+  const std::string dir = realpath(dir_of(target).c_str(), buf) != nullptr ? buf : dir_of(target);
+  return dir + "/" + target.substr(target.rfind('/') == std::string::npos ? 0 : target.rfind('/') + 1);
+}
+
+}  // namespace
+
+std::string check_output_paths(const std::string& report, const std::string& trace) {
+  for (const auto& [what, path] : {std::pair{"report", report}, std::pair{"trace", trace}}) {
+    if (path.empty()) continue;
+    const std::string why = output_problem(path);
+    if (!why.empty()) return std::string(what) + " " + path + ": " + why;
+  }
+  if (!report.empty() && !trace.empty()) {
+    bool dev = false, dev2 = false;
+    if (identity(report, &dev) == identity(trace, &dev2) && !(dev && dev2)) {
+      return "report " + report + " and trace " + trace + " are the same file: one would " +
+             "replace the other";
+    }
+  }
+  return "";
+}
+
+OutputFile::OutputFile(std::string path) : path_(std::move(path)) {
+  if (path_.empty()) throw std::runtime_error("an output needs a file name");
+  struct stat st {};
+  const bool exists = stat(path_.c_str(), &st) == 0;
+  if (exists && S_ISDIR(st.st_mode)) throw std::runtime_error(path_ + ": is a directory");
+  if (exists && S_ISSOCK(st.st_mode)) throw std::runtime_error(path_ + ": is a socket");
+  if (exists && !S_ISREG(st.st_mode)) {
+    // A device or a fifo: written through, never replaced.
+    const int fd = open(path_.c_str(), O_WRONLY | O_CLOEXEC | O_NOCTTY);
+    if (fd < 0 || (f_ = fdopen(fd, "wb")) == nullptr) {
+      if (fd >= 0) close(fd);
+      throw std::runtime_error(path_ + ": cannot write: " + std::strerror(errno));
+    }
+    target_ = path_;
+    return;
+  }
+  target_ = follow_links(path_);
+  const mode_t mode = exists ? (st.st_mode & 07777) : 0666;
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    tmp_ = target_ + ".tmp." + std::to_string(getpid()) + "." + std::to_string(attempt);
+    const int fd = open(tmp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd < 0 && errno == EEXIST) continue;
+    if (fd < 0) {
+      tmp_.clear();
+      throw std::runtime_error(path_ + ": cannot write: " + std::strerror(errno));
+    }
+    // An existing file keeps its mode; a new one gets 0666 less the umask (open applied it).
+    if (exists) (void)fchmod(fd, mode);
+    f_ = fdopen(fd, "wb");
+    if (f_ == nullptr) {
+      close(fd);
+      unlink(tmp_.c_str());
+      tmp_.clear();
+      throw std::runtime_error(path_ + ": cannot write: " + std::strerror(errno));
+    }
+    return;
+  }
+  tmp_.clear();
+  throw std::runtime_error(path_ + ": cannot make a temporary file beside it");
+}
+
+OutputFile::~OutputFile() {
+  if (f_ != nullptr) std::fclose(f_);
+  if (!tmp_.empty()) unlink(tmp_.c_str());
+}
+
+void OutputFile::commit() {
+  if (f_ == nullptr) throw std::runtime_error(path_ + ": already written");
+  bool ok = std::fflush(f_) == 0 && !std::ferror(f_);
+  int err = errno;
+  if (ok && !tmp_.empty() && fsync(fileno(f_)) != 0) ok = false, err = errno;
+  if (std::fclose(f_) != 0 && ok) ok = false, err = errno;
+  f_ = nullptr;
+  if (!ok) throw std::runtime_error(path_ + ": write failed: " + std::strerror(err));
+  if (tmp_.empty()) return;
+  if (std::rename(tmp_.c_str(), target_.c_str()) != 0) {
+    err = errno;
+    throw std::runtime_error(path_ + ": cannot rename into place: " + std::strerror(err));
+  }
+  tmp_.clear();
+}
+
 void write_file_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (f == nullptr) throw std::runtime_error(path + ": cannot write: " + std::strerror(errno));
-  const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-  if (std::fclose(f) != 0 || !ok) {
-    std::remove(tmp.c_str());
+  OutputFile out(path);
+  if (std::fwrite(text.data(), 1, text.size(), out.stream()) != text.size()) {
     throw std::runtime_error(path + ": write failed: " + std::strerror(errno));
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename into place: " + std::strerror(errno));
-  }
+  out.commit();
 }
 
 }  // namespace rfdi

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "common/config/system_params.h"
+#include "common/report/output.h"
 #include "common/sim/evaluator.h"
 #include "common/supervise/supervisor.h"
 
@@ -25,9 +26,5 @@ struct Timing {
 [[nodiscard]] Json make_report(const SystemParams& p, const std::string& mode,
                                int64_t steps, const Evaluator& eval, const SupervisorRecord& sup,
                                IdentifierMethod method, const Timing& timing);
-
-// Writes `text` to `path` through a temporary file and a rename: the file is either the old one
-// or the whole new one, never half written. Throws std::runtime_error naming the path.
-void write_file_atomically(const std::string& path, const std::string& text);
 
 }  // namespace rfdi

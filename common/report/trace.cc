@@ -6,9 +6,7 @@
 
 namespace rfdi {
 
-TraceWriter::TraceWriter(std::string path, int n) : path_(std::move(path)), tmp_(path_ + ".tmp"), n_(n) {
-  f_ = std::fopen(tmp_.c_str(), "w");
-  if (f_ == nullptr) throw std::runtime_error(path_ + ": cannot write: " + std::strerror(errno));
+TraceWriter::TraceWriter(const std::string& path, int n) : out_(path), f_(out_.stream()), n_(n) {
   std::fputs("t", f_);
   for (const char* col : {"q", "dq", "tau", "eps", "D", "zeta_hat", "zeta_hat_tau", "zeta",
                           "dq_true", "held", "brake", "class"}) {
@@ -17,12 +15,7 @@ TraceWriter::TraceWriter(std::string path, int n) : path_(std::move(path)), tmp_
   std::fputc('\n', f_);
 }
 
-TraceWriter::~TraceWriter() {
-  if (f_ != nullptr) {
-    std::fclose(f_);
-    std::remove(tmp_.c_str());
-  }
-}
+TraceWriter::~TraceWriter() = default;
 
 void TraceWriter::write(const TraceRow& v) {
   std::fprintf(f_, "%.3f", v.sample.t);
@@ -47,12 +40,8 @@ void TraceWriter::write(const TraceRow& v) {
 }
 
 void TraceWriter::finish() {
-  const bool ok = std::fclose(f_) == 0;
   f_ = nullptr;
-  if (!ok || std::rename(tmp_.c_str(), path_.c_str()) != 0) {
-    std::remove(tmp_.c_str());
-    throw std::runtime_error(path_ + ": cannot write trace: " + std::strerror(errno));
-  }
+  out_.commit();
 }
 
 }  // namespace rfdi

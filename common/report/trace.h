@@ -1,13 +1,15 @@
 // --trace: every step of a run as CSV (rfdi sim writes it in process, the recorder from the
-// topics), written through a temporary file renamed into place when
-// the run completes (an interrupted run leaves no half-written trace).
+// topics), an OutputFile (output.h): a regular file is written through a temporary file renamed
+// into place when the run completes (an interrupted run leaves no half-written trace); a fifo or
+// a device gets the rows as they come.
 #pragma once
 
-#include <cstdio>
+#include <memory>
 #include <string>
 
 #include "common/fdi/detector.h"
 #include "common/fdi/identifier.h"
+#include "common/report/output.h"
 #include "common/supervise/classifier.h"
 #include "common/util/samples.h"
 
@@ -25,19 +27,21 @@ struct TraceRow {
 
 class TraceWriter {
  public:
-  TraceWriter(std::string path, int n);
+  // Opens the output (throws std::runtime_error naming the path) and writes the header.
+  TraceWriter(const std::string& path, int n);
   ~TraceWriter();
   TraceWriter(const TraceWriter&) = delete;
   TraceWriter& operator=(const TraceWriter&) = delete;
 
   void write(const TraceRow& v);
-  // Flushes and renames the file into place; throws std::runtime_error on failure.
+  // Flushes and commits the output (a regular file renamed into place); throws
+  // std::runtime_error on failure.
   void finish();
 
  private:
-  std::string path_, tmp_;
+  OutputFile out_;
+  FILE* f_;
   int n_;
-  FILE* f_ = nullptr;
 };
 
 }  // namespace rfdi

@@ -16,14 +16,14 @@ std::unique_ptr<RobotModel> make_plant_robot(const SystemParams& p) {
   return m;
 }
 
-Simulation::Simulation(const SystemParams& params) : p_(params), eval_(p_) {
+Simulation::Simulation(const SystemParams& params)
+    : p_(params), schedule_(p_.supervisor.latency_steps), eval_(p_) {
   model_ = make_estimator_model(p_);
   plant_ = std::make_unique<Plant>(make_plant_robot(p_), p_.plant);
   controller_ = std::make_unique<Controller>(*model_, p_.controller);
   detector_ = std::make_unique<Detector>(*model_, p_.detector);
-  identifier_ = make_identifier(*model_, p_.identifier);
+  identifier_ = std::make_unique<IdentifierStage>(*model_, p_.identifier, p_.identifier_always_on);
   supervisor_ = std::make_unique<Supervisor>(*model_, p_.supervisor);
-  pending_.reserve(16);
 }
 
 bool Simulation::step() { return step_impl(nullptr); }
@@ -38,23 +38,16 @@ bool Simulation::step_impl(const std::function<void(const StepView&)>* on_step) 
   if (k_ >= p_.steps) return false;
   const JointSample& s = plant_->sample();
   const DetectorResult& det = detector_->step(s);
-  bool any_new = false;
-  for (int i = 0; i < plant_->dof(); ++i) any_new |= det.new_detection[i];
-  if (!identifier_->started() && (p_.identifier_always_on || any_new)) identifier_->start(s);
-  const Signature& sig = identifier_->step(s);
+  const Signature& sig = identifier_->step(s, det);
   const SupervisorStep& sup = supervisor_->step(s, det, sig);
-  if (sup.command) pending_.push_back(*sup.command);
-  // Commands take effect at their declared step (in lockstep the controller waits for the
-  // supervisor to have processed step k - L, so it knows exactly these).
-  for (size_t i = 0; i < pending_.size();) {
-    if (pending_[i].apply_step <= s.k) {
-      controller_->set_accommodation(pending_[i]);
-      pending_.erase(pending_.begin() + static_cast<std::ptrdiff_t>(i));
-    } else {
-      ++i;
-    }
-  }
-  const TorqueCommand& cmd = controller_->step(s);
+  if (sup.command) (void)schedule_.add(++issued_, *sup.command);
+  // Commands take effect at their declared step, as the controller service applies them (in
+  // lockstep it waits for the supervisor to have processed step k - L, so it knows exactly these).
+  schedule_.apply_due(s.k, [&](uint32_t, const AccommodationCommand& c) { controller_->set_accommodation(c); });
+  TorqueCommand& cmd = cmd_;
+  cmd = controller_->step(s);
+  // In one process every command arrives: the watchdog never trips, but the rule is the plant's.
+  if (watchdog_.step(true, s.k)) watchdog_.enforce(cmd, plant_->dof());
   eval_.add(s, plant_->truth(), controller_->reference(), det, sig, supervisor_->responses(),
             controller_->accommodation());
   if (on_step != nullptr) {

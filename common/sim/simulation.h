@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "common/config/system_params.h"
+#include "common/rules/command_schedule.h"
 #include "common/sim/evaluator.h"
 
 namespace rfdi {
@@ -42,7 +43,7 @@ class Simulation {
   [[nodiscard]] const Supervisor& supervisor() const { return *supervisor_; }
   [[nodiscard]] const Plant& plant() const { return *plant_; }
   [[nodiscard]] const Controller& controller() const { return *controller_; }
-  [[nodiscard]] const Identifier& identifier() const { return *identifier_; }
+  [[nodiscard]] const Identifier& identifier() const { return identifier_->identifier(); }
 
  private:
   bool step_impl(const std::function<void(const StepView&)>* on_step);
@@ -52,9 +53,12 @@ class Simulation {
   std::unique_ptr<Plant> plant_;
   std::unique_ptr<Controller> controller_;
   std::unique_ptr<Detector> detector_;
-  std::unique_ptr<Identifier> identifier_;
+  std::unique_ptr<IdentifierStage> identifier_;
   std::unique_ptr<Supervisor> supervisor_;
-  std::vector<AccommodationCommand> pending_;
+  CommandSchedule schedule_;
+  uint32_t issued_ = 0;
+  CommandWatchdog watchdog_{1};
+  TorqueCommand cmd_;
   Evaluator eval_;
   int64_t k_ = 0;
 };

@@ -40,6 +40,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <string_view>
 #include <vector>
@@ -65,40 +66,41 @@ inline constexpr std::array<FaultClass, 4> kFaultClasses{
 // Probability of each class, indexed by FaultClass; only the four fault classes are ever > 0.
 using ClassProbabilities = std::array<double, kFaultClassCount>;
 
+// No defaults: unset (NaN, -1) until the configuration sets it (rfdi::default_params()).
 struct ClassifierParams {
-  double dt = 0.001;
-  double settle_s = 0.03;
-  double min_window_s = 0.04;
-  double max_window_s = 30.0;
-  int decimation = 10;
-  double abs_tolerance = 0.1;
+  double dt = NAN;
+  double settle_s = NAN;
+  double min_window_s = NAN;
+  double max_window_s = NAN;
+  int decimation = -1;
+  double abs_tolerance = NAN;
   // Per joint, N*m: the tolerance never goes below this floor, the torque noise a still joint's
   // velocity estimate makes through the model's Coulomb friction (set by the configuration).
-  std::array<double, kMaxJoints> noise_floor{};
-  double rel_tolerance = 0.1;
-  double ramp_min_t_stat = 6.0;
-  double saturation_min_fraction = 0.1;
-  double locked_max_speed = 0.01;
-  double locked_min_tau_std = 0.1;
+  std::array<double, kMaxJoints> noise_floor{NAN, NAN, NAN, NAN, NAN, NAN, NAN};
+  double rel_tolerance = NAN;
+  double ramp_min_t_stat = NAN;
+  double saturation_min_fraction = NAN;
+  double locked_max_speed = NAN;
+  double locked_min_tau_std = NAN;
   // Per joint, rad: derived from the sensors by the configuration (quantum and noise).
-  std::array<double, kMaxJoints> locked_max_travel{5e-4, 5e-4, 5e-4, 5e-4, 5e-4, 5e-4, 5e-4};
+  std::array<double, kMaxJoints> locked_max_travel{NAN, NAN, NAN, NAN, NAN, NAN, NAN};
   // Per joint, rad/s: a joint faster than this just before its detection that then stays still
   // has stopped dead (locked, decided after min_window_s instead of locked_min_window_s). The
   // configuration sets it to the speed from which a free joint, braked by its Coulomb friction
   // alone, would coast four times the travel limit: sqrt(8 travel f_s / min M_ii). (The velocity
   // estimate at the detection lags the joint's true speed: the margin covers it.)
-  std::array<double, kMaxJoints> locked_onset_speed{0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1};
-  double locked_min_window_s = 0.7;
-  double bic_penalty = 3.0;
+  std::array<double, kMaxJoints> locked_onset_speed{NAN, NAN, NAN, NAN, NAN, NAN, NAN};
+  double locked_min_window_s = NAN;
+  double bic_penalty = NAN;
   // Candidates (see evaluate()): the slowest ramp of interest, N*m/s. A window whose slope
   // interval |b| +- ramp_exclusion_z se_b lies wholly below it excludes the ramp; until then a
   // ramp that started near zero torque cannot be told from a free-swinging joint.
-  double ramp_min_slope = 0.02;
-  double ramp_exclusion_z = 2.0;
+  double ramp_min_slope = NAN;
+  double ramp_exclusion_z = NAN;
   // A resolved ramp's line must be near zero at the detection (see evaluate()), s.
-  double ramp_max_onset_lead_s = 0.5;
+  double ramp_max_onset_lead_s = NAN;
   // The fastest ramp of interest, N*m/s: a short window's steep line is not taken for one.
-  double ramp_max_slope = 1.0;
+  double ramp_max_slope = NAN;
 };
 
 // The outcome of one evaluation of one joint.

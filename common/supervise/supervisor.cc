@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "common/rules/command_schedule.h"
+
 namespace rfdi {
 
 std::string_view action_name(Action a) {
@@ -136,10 +138,7 @@ void Supervisor::respond(int joint, FaultClass cls, const ClassFit& fit, const J
     }
     case Action::kContinueHealthy: next.joint[joint] = JointAction::kCut; break;
     case Action::kControlledStop: next.stop = true; break;
-    case Action::kSafeStop:
-      for (int j = 0; j < n_; ++j) next.joint[j] = JointAction::kBrake;
-      next.stop = true;
-      break;
+    case Action::kSafeStop: next = make_safe_stop(next, n_, next.apply_step); break;
     case Action::kNone:
     case Action::kReleaseWatch: break;
   }
@@ -168,17 +167,39 @@ const SupervisorStep& Supervisor::service_lost(const std::string& service, const
   out_.new_diagnoses = 0;
   out_.new_alerts = 0;
   out_.command.reset();
-  AccommodationCommand next = cmd_;
-  for (int j = 0; j < n_; ++j) next.joint[j] = JointAction::kBrake;
-  next.stop = true;
-  const Response& r = record_response(-1, Action::kSafeStop, k, t, p_.apply_responses, next, false);
-  if (r.applied) issue(next, k);
+  if (!stops_the_arm(service)) {
+    raise(Severity::kWarning, -1, FaultClass::kNone, k, t,
+          service + " stopped answering (" + why + "): the run is no longer " + what_is_lost(service),
+          Action::kNone, false);
+    return out_;
+  }
+  // Whatever apply_responses says: that concerns the responses to faults, not the system's own
+  // safety. With a service gone the arm is no longer watched (or no longer controlled).
+  const AccommodationCommand next = make_safe_stop(cmd_, n_, k + p_.latency_steps);
+  const Response& r = record_response(-1, Action::kSafeStop, k, t, true, next, false);
+  issue(next, k);
   raise(Severity::kCritical, -1, FaultClass::kNone, k, t,
-        service + " stopped answering (" + why + "): safe_stop " +
-            (r.applied ? "applied" : "recommended"),
-        Action::kSafeStop, r.applied);
+        service + " stopped answering (" + why + "): safe_stop applied", Action::kSafeStop, r.applied);
   alerts_.back().response_index = static_cast<int>(responses_.size()) - 1;
   return out_;
+}
+
+const SupervisorStep& Supervisor::service_recovered(const std::string& service,
+                                                    const std::string& why, int64_t k, double t) {
+  out_.new_diagnoses = 0;
+  out_.new_alerts = 0;
+  out_.command.reset();
+  raise(Severity::kInfo, -1, FaultClass::kNone, k, t,
+        service + " answering again (" + why + ")" +
+            (stops_the_arm(service) && stop_from_ >= 0 ? "; the arm stays stopped" : ""),
+        Action::kNone, false);
+  return out_;
+}
+
+bool Supervisor::stops_the_arm(const std::string& service) { return service != "recorder"; }
+
+std::string Supervisor::what_is_lost(const std::string& service) {
+  return service == "recorder" ? "recorded" : "watched";
 }
 
 void Supervisor::issue(const AccommodationCommand& next, int64_t k) {

@@ -28,6 +28,7 @@
 // step() allocates only when something happens (an alert's text); steady state allocates nothing.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -55,42 +56,43 @@ struct ResponseRule {
   Severity severity = Severity::kCritical;
 };
 
+// No defaults: unset (NaN, -1) until the configuration sets it (rfdi::default_params()).
 struct SupervisorParams {
-  double dt = 0.001;
-  bool apply_responses = true;
-  int latency_steps = 2;
-  int classify_period_steps = 50;
-  double min_time_scale = 0.2;
+  double dt = NAN;
+  bool apply_responses = false;
+  int latency_steps = -1;
+  int classify_period_steps = -1;
+  double min_time_scale = NAN;
   // Commitment (see Supervisor): a diagnosis commits to its leading class once that class has
   // had probability >= commit_probability in commit_after consecutive evaluations; a committed
   // class changes only to one with probability >= revise_probability in revise_after
   // consecutive evaluations. Classes under candidate_min_probability are not candidates.
-  double commit_probability = 0.95;
-  int commit_after = 3;
-  double revise_probability = 0.99;
-  int revise_after = 5;
-  double candidate_min_probability = 0.01;
+  double commit_probability = NAN;
+  int commit_after = -1;
+  double revise_probability = NAN;
+  int revise_after = -1;
+  double candidate_min_probability = NAN;
   // Applied: a joint braked while undetermined is released at zero command (power on) once the
   // arm has been at rest (every |dq| < rest_speed) for release_after_s, and braked again when it
   // travels more than watch_travel (rad, per joint) from where it was released: only an actuator
   // that delivers torque it was not asked for (a ramp) moves it then. false: it stays braked.
-  bool release_watch = true;
-  double release_after_s = 0.5;
-  double rest_speed = 0.01;
-  std::array<double, kMaxJoints> watch_travel{2e-3, 2e-3, 2e-3, 2e-3, 2e-3, 2e-3, 2e-3};
-  double stop_time_s = 1.0;  // the controller's, to know when the arm is at rest
+  bool release_watch = false;
+  double release_after_s = NAN;
+  double rest_speed = NAN;
+  std::array<double, kMaxJoints> watch_travel{NAN, NAN, NAN, NAN, NAN, NAN, NAN};
+  double stop_time_s = NAN;  // the controller's, to know when the arm is at rest
   // The model's Coulomb smoothing speed v_s (0: sgn) and the slowest ramp of interest: a released
   // joint at rest shows no torque below f_s (friction takes it), only motion: a ramp of slope
   // ramp_min_slope from the detection on creeps at v_s atanh(tau / f_s) under the model's
   // friction (with sgn friction it moves once tau > f_s). Free-swinging is committed when the
   // joint has stayed still longer than such a ramp would need to travel watch_travel.
-  double coulomb_smoothing = 0.0;
-  double ramp_min_slope = 0.02;
+  double coulomb_smoothing = NAN;
+  double ramp_min_slope = NAN;
   ClassifierParams classifier;
   // Indexed by FaultClass.
   std::array<ResponseRule, kFaultClassCount> rules{};
   // For the derate: trajectory amplitude and frequency, and the model's friction and inertia.
-  double amplitude = 0.8, frequency = 1.0;
+  double amplitude = NAN, frequency = NAN;
 };
 
 struct Diagnosis {
@@ -155,11 +157,18 @@ class Supervisor {
   // Marks alert `id` acknowledged; false if there is no such alert.
   bool acknowledge(uint64_t id);
 
-  // A service stopped answering (heartbeat or stream silent): raises a critical alert naming it and,
-  // with apply_responses, a safe stop (every joint braked) in force from step k + L. `k` is the
-  // last step the supervisor processed. Allocates (an alert's text).
+  // A service stopped answering (heartbeat or stream silent): raises a critical alert naming it and
+  // a safe stop (every joint braked) in force from step k + L, in every mode (apply_responses
+  // concerns fault responses, not the safety of the system). The recorder's loss stops nothing: a
+  // warning says the run is no longer recorded. `k` is the last step the supervisor processed.
+  // Allocates (an alert's text).
   const SupervisorStep& service_lost(const std::string& service, const std::string& why,
                                      int64_t k, double t);
+  // A lost service answers again: an info alert (the arm stays as it is).
+  const SupervisorStep& service_recovered(const std::string& service, const std::string& why,
+                                          int64_t k, double t);
+  // Whether losing `service` stops the arm (every service but the recorder).
+  [[nodiscard]] static bool stops_the_arm(const std::string& service);
 
   [[nodiscard]] const std::vector<Diagnosis>& diagnoses() const { return diagnoses_; }
   [[nodiscard]] const std::vector<Response>& responses() const { return responses_; }
@@ -169,6 +178,7 @@ class Supervisor {
   [[nodiscard]] SupervisorRecord record() const { return {diagnoses_, responses_, alerts_}; }
 
  private:
+  static std::string what_is_lost(const std::string& service);
   void raise(Severity sev, int joint, FaultClass cls, int64_t k, double t, std::string text,
              Action response, bool applied);
   void respond(int joint, FaultClass cls, const ClassFit& fit, const JointSample& s);

@@ -19,6 +19,7 @@ struct JointSample {
   Vec q;               // measured joint positions, rad
   Vec dq;              // velocity estimate, rad/s
   Vec tau_applied;     // torque command in force over the last step, N*m
+  JointMask braked{};  // the brake was engaged over the last step (the brake's own signal)
 };
 
 // Controller mode reported with each torque command.

@@ -1,7 +1,10 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!-- rfdi QoS for every service on one host: shared-memory transport only, a short participant
-     lease (a dead participant is dropped after 3 s; the supervisor's heartbeat watch is what
-     reacts within milliseconds). Used by `rfdi run` unless told otherwise (the profile flag).
+     lease (a dead participant is dropped after 1 s; the supervisor's heartbeat watch is what
+     reacts within milliseconds) and a short shared-memory health check (100 ms): a process killed
+     while it held the lock of its own port made every write to that port wait out the check
+     (1 s by default) until the lease dropped the participant, and the plant's states, written to
+     every reader in one call, with it (README "Measured"). Used by `rfdi run` unless told otherwise (the profile flag).
      Data-sharing delivery is off: it was on (Fast DDS's automatic choice for these bounded
      types) in lockstep runs that stalled for seconds, their receive threads busy with GAPs.
      Load with the profile flag of any rfdi command (or FASTRTPS_DEFAULT_PROFILES_FILE=FILE). -->
@@ -13,6 +16,7 @@
         <type>SHM</type>
         <segment_size>16777216</segment_size>
         <port_queue_capacity>4096</port_queue_capacity>
+        <healthy_check_timeout_ms>100</healthy_check_timeout_ms>
       </transport_descriptor>
     </transport_descriptors>
     <participant profile_name="rfdi_participant" is_default_profile="true">
@@ -21,8 +25,8 @@
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
           <discovery_config>
-          <leaseDuration><sec>3</sec><nanosec>0</nanosec></leaseDuration>
-          <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+          <leaseDuration><sec>1</sec><nanosec>0</nanosec></leaseDuration>
+          <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
           </discovery_config>
         </builtin>
       </rtps>

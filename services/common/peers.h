@@ -4,10 +4,13 @@
 #include <string>
 #include <vector>
 
+#include "common/config/system_params.h"
 #include "common/dds/health.h"
 #include "common/dds/names.h"
-#include "common/config/system_params.h"
+#include "common/dds/translate.h"
+#include "common/rules/step_join.h"
 #include "common/util/histogram.h"
+#include "services/common/log.h"
 
 namespace rfdi {
 
@@ -32,16 +35,13 @@ inline void fill_period_stats(msg::Heartbeat& b, const PeriodHistogram& h) {
 }
 
 
-}  // namespace rfdi
-
-namespace rfdi {
 
 // How long a peer may be silent before it is lost: dds.service_timeout_ms in realtime; in
 // lockstep, where nothing is paced and a loaded machine may stall a process for a while, at
 // least 2 s.
 inline std::chrono::nanoseconds lost_after(const SystemParams& p) {
   const auto t = std::chrono::nanoseconds(static_cast<int64_t>(p.service_timeout_s * 1e9));
-  return p.mode == "realtime" ? t : std::max<std::chrono::nanoseconds>(t, std::chrono::seconds(2));
+  return p.mode == RunMode::kRealtime ? t : std::max<std::chrono::nanoseconds>(t, std::chrono::seconds(2));
 }
 
 // How the estimators (detector, identifier, supervisor) are woken. Lockstep: in the receive
@@ -50,8 +50,52 @@ inline std::chrono::nanoseconds lost_after(const SystemParams& p) {
 // controller does not wait for; measured on the 2-vCPU machine, it took less CPU than the
 // receive thread there (README, Measured).
 inline dds::Dispatch estimator_dispatch(const SystemParams& p) {
-  return p.mode == "realtime" ? dds::Dispatch::poll_every(std::chrono::milliseconds(1))
+  return p.mode == RunMode::kRealtime ? dds::Dispatch::poll_every(std::chrono::milliseconds(1))
                               : dds::Dispatch::receive_thread();
+}
+
+// What a sample of this run may hold (joints, steps), for the translators.
+inline dds::WireBounds wire_bounds(const SystemParams& p) {
+  return {static_cast<int>(p.plant.q0.size()), p.steps};
+}
+
+// How fast the run's steps may come (the join's plausibility check).
+inline StepPace run_pace(const SystemParams& p) {
+  return step_pace(p.steps, p.dt, p.mode == RunMode::kRealtime);
+}
+
+// The steady clock in seconds (the joins' time argument).
+inline double steady_s() {
+  return std::chrono::duration<double>(dds::Clock::now().time_since_epoch()).count();
+}
+
+// Where the run is, by the plant's own heartbeat (its pid and participant bound by the
+// HealthMonitor), for the join's plausibility check of a stream's first sample (a service that
+// joins a running system).
+template <typename Join>
+void refer_to_plant(Join& join, const dds::HealthMonitor& m) {
+  const auto* p = m.peer(dds::service::kPlant);
+  if (p == nullptr || p->last.last_step() < 0) return;
+  join.set_reference(p->last.last_step(), std::chrono::duration<double>(p->seen.time_since_epoch()).count());
+}
+
+// Takes every sample waiting on a step stream into stream I of `join`: from its owner's
+// participant only, translated (parse(m, tmp) returns the translator's reason), at a plausible
+// step. Each rejected sample is counted in `rejects`, with the reason. Returns how many were
+// taken into the join.
+template <size_t I, typename Join, typename M, typename T, typename Parse>
+int take_step(dds::fdds::DataReader* r, M& buf, T& tmp, Join& join, const dds::PeerWatch& peers,
+              const char* owner, RejectLog& rejects, Parse&& parse) {
+  const double now = steady_s();
+  int taken = 0;
+  dds::drain_info(r, buf, [&](const M& m, const dds::fdds::SampleInfo& info) {
+    std::string why = peers.check_source(owner, dds::participant_of(info));
+    if (why.empty()) why = parse(m, tmp);
+    if (why.empty()) why = join.template put<I>(m.k(), tmp, now);
+    if (!why.empty()) return rejects.reject(m.k(), why);
+    ++taken;
+  });
+  return taken;
 }
 
 }  // namespace rfdi

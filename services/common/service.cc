@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdio>
 #include <iostream>
 #include <thread>
 
@@ -45,13 +46,29 @@ std::string default_profile() {
   return access(local.c_str(), R_OK) == 0 ? local : std::string();
 }
 
+namespace {
+
+// A flag's number as the configuration reads it: every digit (std::to_string would make 1e-7 a
+// 0), and nan or inf as such, for the checker to reject by name.
+std::string exact(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", x);
+  return buf;
+}
+
+// A number flag given on the command line: anything but the "not given" value -1, NaN included
+// (CLI11's range checks let NaN through; the configuration's bounds then name it).
+bool given(double x) { return x != -1; }
+
+}  // namespace
+
 SystemParams load_config(const ConfigFlags& f, config::Config* merged) {
   ConfigBuilder b;
   for (const auto& c : f.configs) b.add_file(c);
   for (const auto& s : f.sets) b.set(s);
   for (const auto& m : f.mismatches) b.add_mismatch(m);
-  if (f.noise_scale >= 0) b.set("plant.sensors.noise_scale=" + std::to_string(f.noise_scale), "--noise-scale");
-  if (f.duration >= 0) b.set("run.duration_s=" + std::to_string(f.duration), "--duration");
+  if (given(f.noise_scale)) b.set("plant.sensors.noise_scale=" + exact(f.noise_scale), "--noise-scale");
+  if (given(f.duration)) b.set("run.duration_s=" + exact(f.duration), "--duration");
   if (f.seed >= 0) b.set("run.seed=" + std::to_string(f.seed), "--seed");
   if (f.domain >= 0) b.set("dds.domain=" + std::to_string(f.domain), "--domain");
   if (!f.profile.empty()) b.set("dds.profile_file=" + f.profile, "--profile");

@@ -1,20 +1,18 @@
 // rfdi-controller: PD with feedforward acceleration (common/control/controller.h, seed eq. 27)
 // on DDS. Answers every rfdi/plant/state with an rfdi/control/torque, carrying out the
-// supervisor's rfdi/supervisor/accommodation from each command's declared step.
+// supervisor's rfdi/supervisor/accommodation from each command's declared step (CommandSchedule,
+// the rule rfdi sim applies too).
 //   lockstep: step k is computed only once rfdi/supervisor/status has reached k - L and every
 //             command it counts has arrived, so the commands in force equal rfdi sim's.
 //   realtime: every state is answered at once; a command whose step has passed applies now.
-// It watches the supervisor's heartbeat: if the supervisor falls silent for dds.service_timeout_ms
+// States come through a StepJoin: after a gap (a stall anywhere) the controller goes on from the
+// first state past it, answering every state it holds at once until it is current again. It watches the supervisor's heartbeat (PeerWatch): if the supervisor is lost
 // during a run, the controller raises a critical alert itself and brakes every joint.
 #include <algorithm>
 
-#include "common/dds/health.h"
-#include "common/dds/names.h"
-#include "common/dds/translate.h"
+#include "common/rules/command_schedule.h"
 #include "common/sim/simulation.h"
-#include "common/util/step_ring.h"
 #include "idl/rfdiPubSubTypes.h"
-#include "services/common/log.h"
 #include "services/common/peers.h"
 #include "services/common/service.h"
 
@@ -29,13 +27,14 @@ class ControllerService : public Service {
   ControllerService(const SystemParams& p, std::shared_ptr<spdlog::logger> log)
       : p_(p),
         log_(std::move(log)),
+        bounds_(wire_bounds(p)),
         node_("rfdi-controller", p.dds_domain, p.dds_profile_file, dds::Dispatch::receive_thread()),
         model_(make_estimator_model(p)),
         controller_(*model_, p.controller),
         n_(model_->dof()),
-        lockstep_(p.mode == "lockstep"),
-        latency_(p.supervisor.latency_steps),
-        timeout_(lost_after(p)),
+        lockstep_(p.mode == RunMode::kLockstep),
+        join_(run_pace(p)),
+        schedule_(p.supervisor.latency_steps),
         state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, dds::profile::kStreamReader)),
         accommodation_r_(node_.reader<msg::AccommodationCommandPubSubType>(dds::topic::kAccommodation, dds::profile::kEventReader)),
         // Only lockstep waits for the supervisor's progress.
@@ -43,30 +42,21 @@ class ControllerService : public Service {
         torque_w_(node_.writer<msg::TorqueCommandPubSubType>(dds::topic::kTorque, dds::profile::kStreamWriter)),
         alert_w_(node_.writer<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventWriter)),
         health_(node_, dds::service::kController, p.heartbeat_period_s),
-        peers_(node_),
+        peers_(node_, lost_after(p), bounds_),
         state_rejects_(*log_, dds::topic::kState),
         command_rejects_(*log_, dds::topic::kAccommodation),
-        status_rejects_(*log_, dds::topic::kStatus) {
-    commands_.reserve(64);
-  }
+        status_rejects_(*log_, dds::topic::kStatus),
+        health_rejects_(*log_, dds::topic::kHealth) {}
 
   void stop() override { node_.stop(); }
 
   int run() override {
     node_.enable();
     node_.run([&] {
-      dds::drain(state_r_, state_msg_, [&](const msg::JointState& m) { on_state(m); });
-      dds::drain(accommodation_r_, accommodation_msg_,
-                 [&](const msg::AccommodationCommand& m) { on_command(m); });
-      if (status_r_ != nullptr) {
-        dds::drain(status_r_, status_msg_, [&](const msg::SupervisorStatus& m) {
-          if (m.k() < status_k_) return status_rejects_.reject(m.k(), "a step from the past");
-          status_k_ = m.k();
-          status_commands_ = m.commands();
-        });
-      }
       const auto now = Clock::now();
-      peers_.update(now);
+      peers_.update(now, [&](const std::string& why) { health_rejects_.reject(-1, why); });
+      refer_to_plant(join_, peers_);
+      take_inputs();
       watch_supervisor(now);
       process();
       if (health_.beat().state() == msg::STARTING && dds::Node::matched(state_r_) >= 1 &&
@@ -76,138 +66,138 @@ class ControllerService : public Service {
         log_->info("ready");
       }
       auto& b = health_.beat();
-      b.last_step(last_k_);
+      b.last_step(join_.last());
       b.steps(steps_);
-      b.rejected(state_rejects_.count() + command_rejects_.count() + status_rejects_.count());
-      health_.tick(now);
-      const auto wait = std::min<std::chrono::nanoseconds>(health_.until_due(now), timeout_ / 4);
-      peers_.waiting_until(Clock::now() + wait);
-      return wait;
+      b.rejected(state_rejects_.count() + command_rejects_.count() + status_rejects_.count() +
+                 health_rejects_.count());
+      health_.tick(Clock::now());
+      return std::min<std::chrono::nanoseconds>(health_.until_due(Clock::now()),
+                                                peers_.watch().stall_limit() / 2);
     });
     return 0;
   }
 
  private:
-  void on_state(const msg::JointState& m) {
-    const std::string why = dds::from_msg(m, n_, tmp_);
-    if (!why.empty()) return state_rejects_.reject(m.k(), why);
-    if (tmp_.k <= last_k_ || states_.has(tmp_.k)) {
-      return state_rejects_.reject(tmp_.k, "a step from the past or a duplicate");
-    }
-    states_.put(tmp_.k) = tmp_;
-  }
-
-  void on_command(const msg::AccommodationCommand& m) {
-    dds::AccommodationEvent e;
-    const std::string why = dds::from_msg(m, n_, e);
-    if (!why.empty()) return command_rejects_.reject(m.decided_step(), why);
-    for (const auto& c : commands_) {
-      if (c.seq == e.seq) return;  // a repeat (transient-local replay)
-    }
-    log_->info("accommodation #{} from step {}: {}", e.seq, e.cmd.apply_step, e.reason);
-    commands_.push_back(std::move(e));
-    std::sort(commands_.begin(), commands_.end(),
-              [](const auto& a, const auto& b) { return a.seq < b.seq; });
-  }
-
-  // Lockstep: the supervisor has processed k - L and every command it issued up to then is here.
-  [[nodiscard]] bool supervisor_caught_up(int64_t k) const {
-    if (!lockstep_ || supervisor_lost_) return true;
-    if (k - latency_ < 0) return true;
-    return status_k_ >= k - latency_ && commands_.size() >= status_commands_;
+  void take_inputs() {
+    const auto& watch = peers_.watch();
+    take_step<0>(state_r_, state_msg_, state_tmp_, join_, watch, dds::service::kPlant,
+                 state_rejects_,
+                 [&](const msg::JointState& m, JointSample& s) { return dds::from_msg(m, bounds_, s); });
+    dds::drain_info(accommodation_r_, accommodation_msg_,
+                    [&](const msg::AccommodationCommand& m, const fdds::SampleInfo& info) {
+      dds::AccommodationEvent e;
+      std::string why = watch.check_source(dds::service::kSupervisor, dds::participant_of(info));
+      if (why.empty()) why = dds::from_msg(m, bounds_, e);
+      if (why.empty() && schedule_.add(e.seq, e.cmd, &why) == CommandSchedule::Add::kNew) {
+        log_->info("accommodation #{} from step {}: {}", e.seq, e.cmd.apply_step, e.reason);
+      }
+      if (!why.empty()) command_rejects_.reject(m.decided_step(), why);
+    });
+    if (status_r_ == nullptr) return;
+    dds::drain_info(status_r_, status_msg_, [&](const msg::SupervisorStatus& m, const fdds::SampleInfo& info) {
+      dds::SupervisorProgress st;
+      std::string why = watch.check_source(dds::service::kSupervisor, dds::participant_of(info));
+      if (why.empty()) why = dds::from_msg(m, bounds_, st);
+      // The supervisor cannot be past a state the plant has not published (the newest this
+      // controller has, give or take the pace's slack), nor count commands far ahead of those
+      // received: either would hold the controller back for good.
+      const int64_t newest = std::max(join_.newest(0), join_.last());
+      if (why.empty() && st.k < status_.k) why = "a step from the past";
+      if (why.empty() && st.k > newest + run_pace(p_).slack) {
+        why = "step " + std::to_string(st.k) + " ahead of every state published (" + std::to_string(newest) + ")";
+      }
+      if (why.empty() && st.commands > schedule_.received() + CommandSchedule::kMaxSeqAhead) {
+        why = std::to_string(st.commands) + " commands counted, far more than received";
+      }
+      if (!why.empty()) return status_rejects_.reject(m.k(), why);
+      status_ = st;
+    });
   }
 
   void process() {
     for (;;) {
-      const int64_t k = last_k_ + 1;
-      const JointSample* s = states_.get(k);
-      if (s == nullptr) {
-        // Realtime: a state may be overtaken (e.g. after a stall); answer the newest one.
-        if (lockstep_ || !skip_to_newest()) return;
-        continue;
+      const int64_t k = join_.next();
+      if (k < 0) return;
+      if (lockstep_ && !schedule_.caught_up(k, status_.k, status_.commands)) return;
+      if (k != join_.last() + 1) {
+        log_->warn("skipped to step {} (steps {}..{} never arrived)", k, join_.last() + 1, k - 1);
       }
-      if (!supervisor_caught_up(k)) return;
       // The commands in force from this step on, in the order issued (as rfdi sim applies them).
-      for (auto& c : commands_) {
-        if (c.seq > applied_seq_ && c.cmd.apply_step <= k) {
-          controller_.set_accommodation(c.cmd);
-          applied_seq_ = c.seq;
-          if (c.cmd.apply_step < k) {
-            log_->warn("accommodation #{} applied at step {}, {} steps after its declared step",
-                       c.seq, k, k - c.cmd.apply_step);
-          }
+      schedule_.apply_due(k, [&](uint32_t seq, const AccommodationCommand& c) {
+        controller_.set_accommodation(c);
+        if (c.apply_step < k) {
+          log_->warn("accommodation #{} applied at step {}, {} steps after its declared step", seq,
+                     k, k - c.apply_step);
         }
-      }
-      step_.cmd = controller_.step(*s);
+      });
+      step_.cmd = controller_.step(join_.get<0>(k));
       step_.q_ref = controller_.reference().q;
       step_.in_force = controller_.accommodation();
       dds::to_msg(step_, torque_msg_);
       torque_w_->write(&torque_msg_);
-      states_.erase(k);
-      last_k_ = k;
+      join_.done(k);
       ++steps_;
       if (health_.beat().state() == msg::READY) health_.beat().state(msg::RUNNING);
       if (k == p_.steps - 1) health_.beat().state(msg::FINISHED);
     }
   }
 
-  bool skip_to_newest() {
-    for (int64_t k = last_k_ + 2; k < last_k_ + 64; ++k) {
-      if (states_.has(k)) {
-        log_->warn("skipped to step {} (steps {}..{} never arrived)", k, last_k_ + 1, k - 1);
-        last_k_ = k - 1;
-        return true;
+  // The supervisor lost during a run: the controller raises the alert and stops the arm itself;
+  // nothing the lost supervisor sent later applies.
+  void watch_supervisor(Clock::time_point now) {
+    const int64_t last = join_.last();
+    std::vector<dds::PeerWatch::Event> events;
+    peers_.watch().take_events(events);
+    if (last >= 0 && last < p_.steps - 1) {
+      const bool check_pids = now - last_pid_check_ >= std::chrono::milliseconds(5);
+      if (check_pids) last_pid_check_ = now;
+      peers_.watch().watch({dds::service::kSupervisor}, now, check_pids, events);
+    }
+    for (const auto& e : events) {
+      if (e.name != dds::service::kSupervisor) continue;
+      if (e.kind == dds::PeerWatch::Event::kRestarted) {
+        log_->warn("supervisor restarted: {}", e.why);
+      } else if (e.kind == dds::PeerWatch::Event::kRecovered) {
+        alert(Severity::kInfo, "supervisor answering again (" + e.why + "); the arm stays stopped",
+              Action::kNone, false);
+      } else if (!schedule_.is_cut_off()) {
+        alert(Severity::kCritical,
+              "supervisor stopped answering (" + e.why + "): safe_stop applied by the controller",
+              Action::kSafeStop, true);
+        controller_.set_accommodation(make_safe_stop(controller_.accommodation(), n_, last + 1));
+        schedule_.cut_off();
       }
     }
-    return false;
   }
 
-  void watch_supervisor(Clock::time_point now) {
-    if (supervisor_lost_ || last_k_ < 0 || last_k_ >= p_.steps - 1) return;
-    const auto* sup = peers_.peer(dds::service::kSupervisor);
-    if (sup == nullptr) return;
-    std::string why;
-    if (now - last_pid_check_ >= std::chrono::milliseconds(5)) {
-      last_pid_check_ = now;
-      if (dds::HealthMonitor::process_gone(*sup)) why = fmt::format("its process {} is gone", sup->last.pid());
-    }
-    if (why.empty() && now - sup->seen > timeout_) {
-      why = fmt::format("no heartbeat for {:.0f} ms",
-                        std::chrono::duration<double, std::milli>(now - sup->seen).count());
-    }
-    if (why.empty()) return;
-    supervisor_lost_ = true;
+  void alert(Severity severity, const std::string& text, Action response, bool applied) {
     dds::AlertEvent e;
-    e.alert.id = dds::kControllerAlertBase + 1;
-    e.alert.severity = Severity::kCritical;
+    e.alert.id = dds::kControllerAlertBase + ++alerts_;
+    e.alert.severity = severity;
     e.alert.joint = -1;
-    e.alert.k = last_k_;
-    e.alert.t = last_k_ * p_.dt;
-    e.alert.text = "supervisor stopped answering (" + why + "): safe_stop applied by the controller";
-    e.alert.response = Action::kSafeStop;
-    e.alert.applied = true;
+    e.alert.k = join_.last();
+    e.alert.t = join_.last() * p_.dt;
+    e.alert.text = text;
+    e.alert.response = response;
+    e.alert.applied = applied;
     e.source = dds::service::kController;
     msg::Alert m;
     dds::to_msg(e, m);
     alert_w_->write(&m);
-    log_->critical("alert {}: {}", e.alert.id, e.alert.text);
-    AccommodationCommand safe = controller_.accommodation();
-    for (int i = 0; i < n_; ++i) safe.joint[i] = JointAction::kBrake;
-    safe.stop = true;
-    safe.apply_step = last_k_ + 1;
-    controller_.set_accommodation(safe);
-    applied_seq_ = UINT32_MAX;  // nothing the lost supervisor sent later applies
+    log_->log(severity == Severity::kCritical ? spdlog::level::critical : spdlog::level::info,
+              "alert {}: {}", e.alert.id, e.alert.text);
   }
 
   const SystemParams p_;
   std::shared_ptr<spdlog::logger> log_;
+  dds::WireBounds bounds_;
   dds::Node node_;
   std::unique_ptr<RobotModel> model_;
   Controller controller_;
   int n_;
   bool lockstep_;
-  int latency_;
-  std::chrono::nanoseconds timeout_;
+  StepJoin<JointSample> join_;
+  CommandSchedule schedule_;
   fdds::DataReader* state_r_;
   fdds::DataReader* accommodation_r_;
   fdds::DataReader* status_r_;
@@ -215,21 +205,16 @@ class ControllerService : public Service {
   fdds::DataWriter* alert_w_;
   dds::HealthWriter health_;
   dds::HealthMonitor peers_;
-  RejectLog state_rejects_, command_rejects_, status_rejects_;
+  RejectLog state_rejects_, command_rejects_, status_rejects_, health_rejects_;
   msg::JointState state_msg_;
   msg::AccommodationCommand accommodation_msg_;
   msg::SupervisorStatus status_msg_;
   msg::TorqueCommand torque_msg_;
   dds::TorqueStep step_;
-  JointSample tmp_;
-  StepRing<JointSample> states_;
-  std::vector<dds::AccommodationEvent> commands_;
-  uint32_t applied_seq_ = 0;
-  int64_t status_k_ = -1;
-  uint32_t status_commands_ = 0;
-  bool supervisor_lost_ = false;
+  JointSample state_tmp_;
+  dds::SupervisorProgress status_{-1, 0, 0, 0};
   Clock::time_point last_pid_check_{};
-  int64_t last_k_ = -1;
+  uint64_t alerts_ = 0;
   uint64_t steps_ = 0;
 };
 

@@ -1,14 +1,10 @@
 // rfdi-identifier: the seed's nonlinear observer, eqs. (8)-(14) (or the momentum observer),
-// common/fdi/identifier.h, on DDS. Joins rfdi/plant/state and rfdi/detector/residual by step,
-// starts the observer at the first detection (T_f) unless identifier.always_on, and publishes
-// rfdi/identifier/signature every step (inactive before the start).
-#include "common/dds/health.h"
-#include "common/dds/names.h"
-#include "common/dds/translate.h"
+// common/fdi/identifier.h, on DDS. Joins rfdi/plant/state and rfdi/detector/residual by step
+// (StepJoin), runs the observer by the rule rfdi sim runs it by (IdentifierStage: from T_f, the
+// first detection, unless identifier.start is ALWAYS; again after a gap), and
+// publishes rfdi/identifier/signature every step (inactive before the start).
 #include "common/sim/simulation.h"
-#include "common/util/step_ring.h"
 #include "idl/rfdiPubSubTypes.h"
-#include "services/common/log.h"
 #include "services/common/peers.h"
 #include "services/common/service.h"
 
@@ -23,40 +19,35 @@ class IdentifierService : public Service {
   IdentifierService(const SystemParams& p, std::shared_ptr<spdlog::logger> log)
       : p_(p),
         log_(std::move(log)),
+        bounds_(wire_bounds(p)),
         node_("rfdi-identifier", p.dds_domain, p.dds_profile_file, estimator_dispatch(p)),
         model_(make_estimator_model(p)),
-        identifier_(make_identifier(*model_, p.identifier)),
-        n_(model_->dof()),
+        stage_(*model_, p.identifier, p.identifier_always_on),
+        join_(run_pace(p)),
         state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, dds::profile::kStreamReader)),
         residual_r_(node_.reader<msg::ResidualPubSubType>(dds::topic::kResidual, dds::profile::kStreamReader)),
         signature_w_(node_.writer<msg::FaultSignaturePubSubType>(dds::topic::kSignature, dds::profile::kStreamWriter)),
         health_(node_, dds::service::kIdentifier, p.heartbeat_period_s),
+        peers_(node_, lost_after(p), bounds_),
         state_rejects_(*log_, dds::topic::kState),
-        residual_rejects_(*log_, dds::topic::kResidual) {}
+        residual_rejects_(*log_, dds::topic::kResidual),
+        health_rejects_(*log_, dds::topic::kHealth) {}
 
   void stop() override { node_.stop(); }
 
   int run() override {
     node_.enable();
     node_.run([&] {
-      dds::drain(state_r_, state_msg_, [&](const msg::JointState& m) {
-        const std::string why = dds::from_msg(m, n_, state_tmp_);
-        if (!why.empty()) return state_rejects_.reject(m.k(), why);
-        if (state_tmp_.k <= last_k_ || states_.has(state_tmp_.k)) {
-          return state_rejects_.reject(state_tmp_.k, "a step from the past or a duplicate");
-        }
-        states_.put(state_tmp_.k) = state_tmp_;
-      });
-      dds::drain(residual_r_, residual_msg_, [&](const msg::Residual& m) {
-        const std::string why = dds::from_msg(m, n_, residual_tmp_);
-        if (!why.empty()) return residual_rejects_.reject(m.k(), why);
-        if (residual_tmp_.k <= last_k_ || residuals_.has(residual_tmp_.k)) {
-          return residual_rejects_.reject(residual_tmp_.k, "a step from the past or a duplicate");
-        }
-        residuals_.put(residual_tmp_.k) = residual_tmp_;
-      });
-      process();
       const auto now = Clock::now();
+      peers_.update(now, [&](const std::string& why) { health_rejects_.reject(-1, why); });
+      refer_to_plant(join_, peers_);
+      const auto& watch = peers_.watch();
+      take_step<0>(state_r_, state_msg_, state_tmp_, join_, watch, dds::service::kPlant, state_rejects_,
+                   [&](const msg::JointState& m, JointSample& x) { return dds::from_msg(m, bounds_, x); });
+      take_step<1>(residual_r_, residual_msg_, residual_tmp_, join_, watch, dds::service::kDetector,
+                   residual_rejects_,
+                   [&](const msg::Residual& m, DetectorResult& x) { return dds::from_msg(m, bounds_, x); });
+      process();
       if (health_.beat().state() == msg::STARTING && dds::Node::matched(state_r_) >= 1 &&
           dds::Node::matched(residual_r_) >= 1 &&
           dds::Node::matched(signature_w_) >= dds::readers::kSignature) {
@@ -64,9 +55,9 @@ class IdentifierService : public Service {
         log_->info("ready");
       }
       auto& b = health_.beat();
-      b.last_step(last_k_);
+      b.last_step(join_.last());
       b.steps(steps_);
-      b.rejected(state_rejects_.count() + residual_rejects_.count());
+      b.rejected(state_rejects_.count() + residual_rejects_.count() + health_rejects_.count());
       health_.tick(now);
       return health_.until_due(now);
     });
@@ -76,23 +67,16 @@ class IdentifierService : public Service {
  private:
   // Steps every k for which both the state and the residual are here, in order.
   void process() {
-    for (;;) {
-      int64_t k = last_k_ + 1;
-      if (!(states_.has(k) && residuals_.has(k))) return;
-      const JointSample& s = *states_.get(k);
-      const DetectorResult& r = *residuals_.get(k);
-      bool any_new = false;
-      for (int i = 0; i < n_; ++i) any_new |= r.new_detection[i];
-      if (!identifier_->started() && (p_.identifier_always_on || any_new)) {
-        identifier_->start(s);
-        log_->info("observer started at t = {:.3f} s (step {})", s.t, s.k);
+    for (int64_t k = join_.next(); k >= 0; k = join_.next()) {
+      if (join_.last() >= 0 && k != join_.last() + 1) {
+        log_->warn("skipped to step {} (steps {}..{} incomplete)", k, join_.last() + 1, k - 1);
       }
-      const Signature& sig = identifier_->step(s);
-      dds::to_msg(sig, identifier_->method(), signature_msg_);
+      const JointSample& s = join_.get<0>(k);
+      const Signature& sig = stage_.step(s, join_.get<1>(k));
+      if (stage_.started_now()) log_->info("observer started at t = {:.3f} s (step {})", s.t, s.k);
+      dds::to_msg(sig, stage_.identifier().method(), signature_msg_);
       signature_w_->write(&signature_msg_);
-      states_.erase(k);
-      residuals_.erase(k);
-      last_k_ = k;
+      join_.done(k);
       ++steps_;
       if (health_.beat().state() == msg::READY) health_.beat().state(msg::RUNNING);
       if (k == p_.steps - 1) health_.beat().state(msg::FINISHED);
@@ -101,23 +85,22 @@ class IdentifierService : public Service {
 
   const SystemParams p_;
   std::shared_ptr<spdlog::logger> log_;
+  dds::WireBounds bounds_;
   dds::Node node_;
   std::unique_ptr<RobotModel> model_;
-  std::unique_ptr<Identifier> identifier_;
-  int n_;
+  IdentifierStage stage_;
+  StepJoin<JointSample, DetectorResult> join_;
   fdds::DataReader* state_r_;
   fdds::DataReader* residual_r_;
   fdds::DataWriter* signature_w_;
   dds::HealthWriter health_;
-  RejectLog state_rejects_, residual_rejects_;
+  dds::HealthMonitor peers_;
+  RejectLog state_rejects_, residual_rejects_, health_rejects_;
   msg::JointState state_msg_;
   msg::Residual residual_msg_;
   msg::FaultSignature signature_msg_;
   JointSample state_tmp_;
   DetectorResult residual_tmp_;
-  StepRing<JointSample> states_;
-  StepRing<DetectorResult> residuals_;
-  int64_t last_k_ = -1;
   uint64_t steps_ = 0;
 };
 

@@ -4,7 +4,8 @@
 //             receive thread, as the answer arrives).
 //   realtime: paced by CLOCK_MONOTONIC at 1/dt; a command that has not arrived by the next
 //             step's tick is a miss: the last torque is held, and after plant.command_miss_limit
-//             consecutive misses every joint is braked (latched; the arm stays braked). The loop
+//             consecutive misses every joint is braked (CommandWatchdog: latched; the arm stays
+//             braked) and a critical alert names the plant and the missed commands. The loop
 //             never writes to DDS itself: state, truth and heartbeats go out through an Outbox,
 //             so a writer that blocks (common/dds/outbox.h) cannot stop it stepping and braking.
 // It starts a run only when every other service reports READY (their readers matched).
@@ -14,13 +15,9 @@
 #include <set>
 #include <thread>
 
-#include "common/dds/health.h"
-#include "common/dds/names.h"
-#include "common/dds/translate.h"
+#include "common/rules/command_schedule.h"
 #include "common/sim/simulation.h"
-#include "common/util/histogram.h"
 #include "idl/rfdiPubSubTypes.h"
-#include "services/common/log.h"
 #include "services/common/peers.h"
 #include "services/common/service.h"
 
@@ -50,8 +47,9 @@ class PlantService : public Service {
   PlantService(const SystemParams& p, std::shared_ptr<spdlog::logger> log)
       : p_(p),
         log_(std::move(log)),
+        bounds_(wire_bounds(p)),
         node_("rfdi-plant", p.dds_domain, p.dds_profile_file,
-              p.mode == "realtime" ? dds::Dispatch::poll_every(std::chrono::milliseconds(1))
+              p.mode == RunMode::kRealtime ? dds::Dispatch::poll_every(std::chrono::milliseconds(1))
                                    : dds::Dispatch::receive_thread()),
         plant_(make_plant_robot(p), p.plant),
         n_(static_cast<int>(p.plant.q0.size())),
@@ -60,9 +58,13 @@ class PlantService : public Service {
         torque_r_(node_.reader<msg::TorqueCommandPubSubType>(dds::topic::kTorque, dds::profile::kStreamReader)),
         inject_r_(node_.reader<msg::FaultInjectionPubSubType>(dds::topic::kInject, dds::profile::kEventReader)),
         injected_w_(node_.writer<msg::InjectionResultPubSubType>(dds::topic::kInjected, dds::profile::kEventWriter)),
+        alert_w_(node_.writer<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventWriter)),
         health_(node_, dds::service::kPlant, p.heartbeat_period_s),
-        peers_(node_),
-        rejects_(*log_, dds::topic::kTorque) {
+        peers_(node_, lost_after(p), bounds_),
+        watchdog_(p.command_miss_limit),
+        rejects_(*log_, dds::topic::kTorque),
+        inject_rejects_(*log_, dds::topic::kInject),
+        health_rejects_(*log_, dds::topic::kHealth) {
     held_cmd_.k = -1;
     held_cmd_.tau = Vec::Zero(n_);
   }
@@ -72,15 +74,15 @@ class PlantService : public Service {
   int run() override {
     node_.enable();
     if (!wait_for_peers()) return node_.stopped() ? 0 : 1;
-    if (p_.mode == "realtime") {
+    if (p_.mode == RunMode::kRealtime) {
       outbox_ = std::make_unique<dds::Outbox>(4096);
       health_.send_through(outbox_.get());
     }
     health_.beat().state(msg::RUNNING);
     health_.tick(Clock::now(), true);
-    log_->info("running {} steps in {} mode (start-up took {:.2f} s of CPU)", p_.steps, p_.mode,
+    log_->info("running {} steps in {} mode (start-up took {:.2f} s of CPU)", p_.steps, run_mode_name(p_.mode),
                cpu_seconds());
-    if (p_.mode != "realtime") {
+    if (p_.mode != RunMode::kRealtime) {
       run_lockstep();
       return 0;
     }
@@ -106,8 +108,8 @@ class PlantService : public Service {
                "commands ({} of them answered late, at most {} in a row, up to step {}); {} "
                "overruns (schedule moved); {} dropped inputs",
                completed ? "finished" : "stopped after", plant_.step_index(),
-               periods_.quantile(0.5), periods_.quantile(0.99), periods_.max(), misses_, late_,
-               longest_miss_run_, longest_miss_run_end_, overruns_, rejects_.count());
+               periods_.quantile(0.5), periods_.quantile(0.99), periods_.max(), watchdog_.misses(), late_,
+               watchdog_.longest_run(), watchdog_.longest_run_end(), overruns_, rejected());
     if (outbox_ != nullptr) {
       log_->info("outbox: longest write {:.1f} ms, {} writes dropped (queue full)",
                  outbox_->longest_write_s() * 1e3, outbox_->dropped());
@@ -119,7 +121,7 @@ class PlantService : public Service {
     std::string last_missing;
     while (!node_.stopped()) {
       const auto now = Clock::now();
-      peers_.update(now);
+      peers_.update(now, [&](const std::string& why) { health_rejects_.reject(-1, why); });
       take_injections();  // before the run: from their onset, or from step 0
       const bool mine = dds::Node::matched(state_w_) >= dds::readers::kState &&
                         dds::Node::matched(truth_w_) >= dds::readers::kTruth &&
@@ -146,11 +148,15 @@ class PlantService : public Service {
   // to be simulated if that has passed, and answers each on rfdi/plant/injected.
   void take_injections() {
     dds::drain(inject_r_, inject_msg_, [&](const msg::FaultInjection& m) {
-      if (!injections_seen_.insert(m.id()).second) return;  // a repeat (transient-local replay)
+      if (injections_seen_.count(m.id()) != 0) return;  // a repeat (transient-local replay)
+      if (injections_seen_.size() >= dds::kMaxEvents) {
+        return inject_rejects_.reject(-1, "more than " + std::to_string(dds::kMaxEvents) + " injections");
+      }
+      injections_seen_.insert(m.id());
       dds::InjectionOutcome o;
       o.id = m.id();
       FaultSpec f;
-      std::string why = finished_ ? std::string("the run is over") : dds::from_msg(m, n_, f);
+      std::string why = finished_ ? std::string("the run is over") : dds::from_msg(m, bounds_, f);
       if (why.empty()) {
         try {
           o.fault = plant_.inject(f);
@@ -170,8 +176,7 @@ class PlantService : public Service {
       } else {
         o.reason = why;
         o.fault.joint = static_cast<int>(m.joint()) - 1;
-        o.fault.type = m.type() <= msg::SATURATED_FAULT ? static_cast<FaultType>(m.type())
-                                                        : FaultType::kFreeSwinging;
+        if (!dds::from_wire(m.type(), o.fault.type)) o.fault.type = FaultType::kFreeSwinging;
         log_->warn("injection {} by {} refused: {}", m.id(), m.who().to_string(), why);
       }
       msg::InjectionResult r;
@@ -207,8 +212,9 @@ class PlantService : public Service {
   // Takes the waiting torque commands; true if the one answering step k is among them.
   bool take_command(int64_t k, bool realtime) {
     bool got = false;
-    dds::drain(torque_r_, torque_msg_, [&](const msg::TorqueCommand& m) {
-      const std::string why = dds::from_msg(m, n_, torque_);
+    dds::drain_info(torque_r_, torque_msg_, [&](const msg::TorqueCommand& m, const dds::fdds::SampleInfo& info) {
+      std::string why = peers_.watch().check_source(dds::service::kController, dds::participant_of(info));
+      if (why.empty()) why = dds::from_msg(m, bounds_, torque_);
       if (!why.empty()) return rejects_.reject(m.k(), why);
       if (torque_.cmd.k == k) {
         cmd_ = torque_.cmd;
@@ -228,8 +234,8 @@ class PlantService : public Service {
     auto& b = health_.beat();
     b.last_step(plant_.step_index());
     b.steps(static_cast<uint64_t>(plant_.step_index()));
-    b.rejected(rejects_.count());
-    b.deadline_misses(misses_);
+    b.rejected(rejected());
+    b.deadline_misses(watchdog_.misses());
     b.detail(fmt::format("{} overruns", overruns_));
     fill_period_stats(b, periods_);
   }
@@ -237,7 +243,7 @@ class PlantService : public Service {
   // Publishes the heartbeat if one is due (the statistics are computed only then). Also takes
   // the others' heartbeats: a reader left with data would keep waking the wait set.
   void beat(Clock::time_point now) {
-    peers_.update(now);
+    peers_.update(now, [&](const std::string& why) { health_rejects_.reject(-1, why); });
     if (health_.until_due(now).count() > 0) return;
     update_beat();
     health_.tick(now);
@@ -291,8 +297,6 @@ class PlantService : public Service {
     auto t0 = Clock::now() + 2ms;
     log_->info("realtime: step 0 at mono_ns {}",
                std::chrono::duration_cast<std::chrono::nanoseconds>(t0.time_since_epoch()).count());
-    int consecutive = 0;
-    bool watchdog = false;
     while (plant_.step_index() < p_.steps) {
       if (node_.stopped()) return false;
       const int64_t k = plant_.step_index();
@@ -311,36 +315,50 @@ class PlantService : public Service {
       std::this_thread::sleep_until(t0 + (k + 1) * dt);
       const bool got = take_command(k, true);
       if (got) {
-        consecutive = 0;
         held_cmd_ = cmd_;
       } else {
-        ++misses_;
-        ++consecutive;
-        if (static_cast<uint64_t>(consecutive) > longest_miss_run_) {
-          longest_miss_run_ = static_cast<uint64_t>(consecutive);
-          longest_miss_run_end_ = k;
-        }
         cmd_ = held_cmd_;  // the last torque, held
-        if (consecutive >= p_.command_miss_limit && !watchdog) {
-          watchdog = true;
-          log_->error("no torque command for {} consecutive steps (step {}): braking every joint",
-                      consecutive, k);
-        }
       }
-      if (watchdog) {
-        cmd_.tau.setZero();
-        for (int i = 0; i < n_; ++i) cmd_.brake[i] = true;
-      }
+      if (watchdog_.step(got, k)) watchdog_alert(k);
+      watchdog_.enforce(cmd_, n_);
       cmd_.k = k;
       take_injections();
-      advance(got && !watchdog ? "command" : watchdog ? "watchdog" : "held command");
+      advance(got && !watchdog_.tripped() ? "command" : watchdog_.tripped() ? "watchdog" : "held command");
       beat(Clock::now());
     }
     return true;
   }
 
+  // The watchdog braked the arm: a critical alert (the operator sees why the arm stopped), and the
+  // log.
+  void watchdog_alert(int64_t k) {
+    const std::string text = fmt::format(
+        "plant: no torque command for {} consecutive steps (steps {}..{}): every joint braked by "
+        "the plant's watchdog",
+        watchdog_.consecutive(), k - watchdog_.consecutive() + 1, k);
+    log_->error("{}", text);
+    dds::AlertEvent e;
+    e.alert.id = dds::kPlantAlertBase + 1;
+    e.alert.severity = Severity::kCritical;
+    e.alert.joint = -1;
+    e.alert.k = k;
+    e.alert.t = k * p_.dt;
+    e.alert.text = text;
+    e.alert.response = Action::kSafeStop;
+    e.alert.applied = true;
+    e.source = dds::service::kPlant;
+    msg::Alert m;
+    dds::to_msg(e, m);
+    outbox_->post([w = alert_w_, m]() mutable { w->write(&m); }, /*droppable=*/false);
+  }
+
+  [[nodiscard]] uint64_t rejected() const {
+    return rejects_.count() + inject_rejects_.count() + health_rejects_.count();
+  }
+
   const SystemParams p_;
   std::shared_ptr<spdlog::logger> log_;
+  dds::WireBounds bounds_;
   dds::Node node_;
   Plant plant_;
   int n_;
@@ -349,11 +367,13 @@ class PlantService : public Service {
   dds::fdds::DataReader* torque_r_;
   dds::fdds::DataReader* inject_r_;
   dds::fdds::DataWriter* injected_w_;
+  dds::fdds::DataWriter* alert_w_;
   msg::FaultInjection inject_msg_;
   std::set<uint64_t> injections_seen_;
   dds::HealthWriter health_;
   dds::HealthMonitor peers_;
-  RejectLog rejects_;
+  CommandWatchdog watchdog_;
+  RejectLog rejects_, inject_rejects_, health_rejects_;
   std::unique_ptr<dds::Outbox> outbox_;  // realtime only; destroyed (drained) first
   msg::JointState state_msg_;
   msg::PlantTruth truth_msg_;
@@ -365,8 +385,7 @@ class PlantService : public Service {
   PeriodHistogram periods_;
   bool published_once_ = false;
   Clock::time_point last_publish_{};
-  uint64_t misses_ = 0, late_ = 0, overruns_ = 0, longest_miss_run_ = 0;
-  int64_t longest_miss_run_end_ = -1;
+  uint64_t late_ = 0, overruns_ = 0;
   bool finished_ = false;
 };
 

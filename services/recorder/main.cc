@@ -2,22 +2,22 @@
 // `rfdi sim`, and writes the JSON report (and, if asked, the CSV trace). It joins every stream by
 // step; it scores step k once the supervisor's status has reached k and every diagnosis and
 // alert that status counts has arrived, so it sees exactly what the in-process simulation sees.
-// When the run is complete (and the plant's final heartbeat has given the step statistics) it
-// writes the report and exits 0. On SIGINT/SIGTERM before that, it writes what it has scored,
-// marked "complete": false in "timing".
+// Every sample is taken from its owner's participant only (an alert: from the service it names as
+// its source), translated with the run's bounds.
+// When the plant's final heartbeat says the run is over (FINISHED, or SHUTTING_DOWN when it was
+// stopped early, with the step it stopped at) it writes the report once it has the plant's last
+// step, or once nothing has come for a second, and exits 0. On SIGINT/SIGTERM before that, it
+// writes what it has scored. "complete" in "timing" is true only if every step of the run was
+// scored with every stream.
 #include <algorithm>
 #include <map>
 #include <set>
 
-#include "common/dds/health.h"
-#include "common/dds/names.h"
-#include "common/dds/translate.h"
 #include "common/report/report.h"
 #include "common/report/trace.h"
 #include "common/sim/simulation.h"
 #include "common/util/step_ring.h"
 #include "idl/rfdiPubSubTypes.h"
-#include "services/common/log.h"
 #include "services/common/peers.h"
 #include "services/common/service.h"
 
@@ -36,7 +36,7 @@ struct Step {
   dds::TorqueStep torque_v;
   DetectorResult det;
   Signature sig;
-  msg::SupervisorStatus st;
+  dds::SupervisorProgress st;
   [[nodiscard]] bool complete(bool need_status) const {
     return state && truth && torque && residual && signature && (status || !need_status);
   }
@@ -44,16 +44,18 @@ struct Step {
 
 class RecorderService : public Service {
  public:
+  static constexpr int64_t kRing = 8192;
   RecorderService(const SystemParams& p, std::shared_ptr<spdlog::logger> log, std::string report,
                   std::string trace)
       : p_(p),
         log_(std::move(log)),
         report_path_(std::move(report)),
+        bounds_(wire_bounds(p)),
         node_("rfdi-recorder", p.dds_domain, p.dds_profile_file, dds::Dispatch::poll_every(std::chrono::milliseconds(5))),
         n_(static_cast<int>(p.plant.q0.size())),
-        lockstep_(p.mode == "lockstep"),
+        lockstep_(p.mode == RunMode::kLockstep),
         eval_(p_),
-        ring_(8192),
+        ring_(kRing),
         state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, dds::profile::kStreamReader)),
         truth_r_(node_.reader<msg::PlantTruthPubSubType>(dds::topic::kTruth, dds::profile::kStreamReader)),
         torque_r_(node_.reader<msg::TorqueCommandPubSubType>(dds::topic::kTorque, dds::profile::kStreamReader)),
@@ -65,12 +67,12 @@ class RecorderService : public Service {
         alert_r_(node_.reader<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventReader)),
         injected_r_(node_.reader<msg::InjectionResultPubSubType>(dds::topic::kInjected, dds::profile::kEventReader)),
         health_(node_, dds::service::kRecorder, p.heartbeat_period_s),
-        peers_(node_),
+        peers_(node_, lost_after(p), bounds_),
         rejects_{RejectLog(*log_, dds::topic::kState), RejectLog(*log_, dds::topic::kTruth),
                  RejectLog(*log_, dds::topic::kTorque), RejectLog(*log_, dds::topic::kResidual),
                  RejectLog(*log_, dds::topic::kSignature), RejectLog(*log_, dds::topic::kStatus),
                  RejectLog(*log_, dds::topic::kDiagnosis), RejectLog(*log_, dds::topic::kAlert),
-                 RejectLog(*log_, dds::topic::kInjected)} {
+                 RejectLog(*log_, dds::topic::kInjected), RejectLog(*log_, dds::topic::kHealth)} {
     if (!trace.empty()) trace_ = std::make_unique<TraceWriter>(trace, n_);
     for (int i = 0; i < n_; ++i) classes_[i] = FaultClass::kNone;
   }
@@ -84,7 +86,7 @@ class RecorderService : public Service {
       drain();
       process();
       const auto now = Clock::now();
-      peers_.update(now);
+      peers_.update(now, [&](const std::string& why) { rejects_[kHealth].reject(-1, why); });
       if (health_.beat().state() == msg::STARTING && ready()) {
         health_.beat().state(msg::READY);
         log_->info("ready");
@@ -94,28 +96,37 @@ class RecorderService : public Service {
       b.steps(static_cast<uint64_t>(last_k_ + 1));
       b.rejected(rejected());
       health_.tick(now);
-      // Realtime: the plant is done, nothing new has come for a second, and a step never became
-      // complete (a sample lost while the recorder lagged): record what there is rather than
-      // wait for it forever.
-      const auto* plant_peer = peers_.peer(dds::service::kPlant);
-      if (!lockstep_ && last_k_ < p_.steps - 1 && plant_peer != nullptr &&
-          plant_peer->last.state() == msg::FINISHED) {
-        if (stalled_since_ == Clock::time_point{} || newest_k_ != stalled_at_) {
-          stalled_since_ = now;
-          stalled_at_ = newest_k_;
-        } else if (now - stalled_since_ > 1s) {
-          flush();
-        }
+      // The plant is done (its run finished, or it was stopped early): the report is written
+      // once the plant's last step is scored, or once nothing new has come for a second (a
+      // step that never became complete: a sample lost, a service gone).
+      const auto* plant = peers_.peer(dds::service::kPlant);
+      const bool plant_done = plant != nullptr && (plant->last.state() == msg::FINISHED ||
+                                                   plant->last.state() == msg::SHUTTING_DOWN);
+      // A plant that died: whatever it published is all there will be.
+      if (plant != nullptr && !plant_done && now - plant_checked_ > 20ms) {
+        plant_checked_ = now;
+        plant_gone_ = peers_.watch().local(plant->last) && dds::HealthMonitor::process_gone(plant->last.pid());
       }
-      if (last_k_ == p_.steps - 1) {
+      if (plant_done || plant_gone_) {
+        // FINISHED: every step; SHUTTING_DOWN: last_step steps were simulated, the states of
+        // 0..last_step - 1 published; gone: up to the newest step received.
+        const int64_t last_step = plant_gone_ && !plant_done ? newest_k_
+                                  : plant->last.state() == msg::FINISHED
+                                      ? p_.steps - 1
+                                      : std::min<int64_t>(plant->last.last_step(), p_.steps) - 1;
         if (finished_at == Clock::time_point{}) finished_at = now;
-        const auto* plant = peers_.peer(dds::service::kPlant);
-        // The plant's FINISHED heartbeat carries the step statistics; a short grace lets late
-        // alert updates (acknowledgements) in.
-        if ((plant != nullptr && plant->last.state() == msg::FINISHED && now - finished_at > 100ms) ||
-            now - finished_at > 3s) {
+        if (progress_at_ == Clock::time_point{} || newest_k_ != stalled_at_ || last_k_ != scored_at_) {
+          progress_at_ = now;
+          stalled_at_ = newest_k_;
+          scored_at_ = last_k_;
+        }
+        // A short grace lets late alert updates (acknowledgements) in.
+        const bool have_all = last_k_ >= last_step && now - finished_at > 100ms;
+        if (have_all || now - progress_at_ > 1s) {
           drain();
-          return write(true) ? 0 : 1;
+          process();
+          if (!have_all) flush();
+          return write(plant_done && plant->last.state() == msg::FINISHED) ? 0 : 1;
         }
       }
       node_.wait(std::min<std::chrono::nanoseconds>(health_.until_due(now), 20ms));
@@ -127,7 +138,7 @@ class RecorderService : public Service {
   }
 
  private:
-  enum Topic { kState, kTruth, kTorque, kResidual, kSignature, kStatus, kDiagnosis, kAlert, kInjected };
+  enum Topic { kState, kTruth, kTorque, kResidual, kSignature, kStatus, kDiagnosis, kAlert, kInjected, kHealth };
 
   bool ready() const {
     return dds::Node::matched(state_r_) >= 1 && dds::Node::matched(truth_r_) >= 1 &&
@@ -136,9 +147,19 @@ class RecorderService : public Service {
            (status_r_ == nullptr || dds::Node::matched(status_r_) >= 1);
   }
 
-  // The slot of step k for a new sample, or null (and counted) if k is past or out of reach.
+  // The slot of step k for a new sample, or null if k is past. A step more than the ring holds
+  // ahead of the last scored one gives up the oldest steps (scored with what they have, or lost):
+  // a stream that stopped must not stop the others being recorded.
   Step* slot(int64_t k) {
-    if (k <= last_k_ || k > last_k_ + 8000) return nullptr;
+    if (k <= last_k_) return nullptr;
+    if (k > last_k_ + kRing) {
+      const int64_t upto = k - kRing;
+      const int64_t keep = newest_k_;
+      newest_k_ = std::min(newest_k_, upto);
+      flush();
+      newest_k_ = keep;
+      if (last_k_ < upto) last_k_ = upto;
+    }
     Step* s = ring_.has(k) ? const_cast<Step*>(ring_.get(k)) : nullptr;
     if (s == nullptr) {
       s = &ring_.put(k);
@@ -148,16 +169,14 @@ class RecorderService : public Service {
   }
 
   template <typename M, typename T, typename F, typename G>
-  void take(fdds::DataReader* r, Topic topic, M& buf, T& tmp, F parse, G store) {
+  void take(fdds::DataReader* r, Topic topic, const char* owner, M& buf, T& tmp, F parse, G store) {
     RejectLog& rejects = rejects_[topic];
-    dds::drain(r, buf, [&](const M& m) {
-      const std::string why = parse(m, tmp);
+    dds::drain_info(r, buf, [&](const M& m, const fdds::SampleInfo& info) {
+      std::string why = peers_.watch().check_source(owner, dds::participant_of(info));
+      if (why.empty()) why = parse(m, tmp);
       if (!why.empty()) return rejects.reject(m.k(), why);
       Step* s = slot(m.k());
-      if (s == nullptr) {
-        return rejects.reject(m.k(), m.k() <= last_k_ ? "a step from the past"
-                                                      : "a step too far ahead (more than 8000)");
-      }
+      if (s == nullptr) return rejects.reject(m.k(), "a step from the past");
       newest_k_ = std::max<int64_t>(newest_k_, m.k());
       store(*s, tmp);
     });
@@ -165,56 +184,57 @@ class RecorderService : public Service {
 
   void drain() {
     // Injections first: a fault must be known before the steps it affects are scored.
-    dds::drain(injected_r_, injected_msg_, [&](const msg::InjectionResult& m) {
+    dds::drain_info(injected_r_, injected_msg_, [&](const msg::InjectionResult& m, const fdds::SampleInfo& info) {
       dds::InjectionOutcome o;
-      const std::string why = dds::from_msg(m, n_, o);
+      std::string why = peers_.watch().check_source(dds::service::kPlant, dds::participant_of(info));
+      if (why.empty()) why = dds::from_msg(m, bounds_, o);
       if (!why.empty()) return rejects_[kInjected].reject(m.onset_step(), why);
       if (!o.applied || !injections_.insert(o.id).second) return;
       eval_.add_fault(o.fault);
       log_->info("fault injected on joint {}: {} from step {}", o.fault.joint + 1,
                  fault_type_name(o.fault.type), o.onset_step);
     });
-    take(state_r_, kState, state_msg_, sample_tmp_,
-         [&](const msg::JointState& m, JointSample& x) { return dds::from_msg(m, n_, x); },
+    take(state_r_, kState, dds::service::kPlant, state_msg_, sample_tmp_,
+         [&](const msg::JointState& m, JointSample& x) { return dds::from_msg(m, bounds_, x); },
          [&](Step& s, const JointSample& x) {
            if (s.state) return rejects_[kState].reject(x.k, "a duplicate state");
            if (first_state_ == Clock::time_point{}) first_state_ = Clock::now();
            s.sample = x;
            s.state = true;
          });
-    take(truth_r_, kTruth, truth_msg_, truth_tmp_,
-         [&](const msg::PlantTruth& m, PlantTruth& x) { return dds::from_msg(m, n_, x); },
+    take(truth_r_, kTruth, dds::service::kPlant, truth_msg_, truth_tmp_,
+         [&](const msg::PlantTruth& m, PlantTruth& x) { return dds::from_msg(m, bounds_, x); },
          [&](Step& s, const PlantTruth& x) { s.truth_v = x, s.truth = true; });
-    take(torque_r_, kTorque, torque_msg_, torque_tmp_,
-         [&](const msg::TorqueCommand& m, dds::TorqueStep& x) { return dds::from_msg(m, n_, x); },
+    take(torque_r_, kTorque, dds::service::kController, torque_msg_, torque_tmp_,
+         [&](const msg::TorqueCommand& m, dds::TorqueStep& x) { return dds::from_msg(m, bounds_, x); },
          [&](Step& s, const dds::TorqueStep& x) { s.torque_v = x, s.torque = true; });
-    take(residual_r_, kResidual, residual_msg_, det_tmp_,
-         [&](const msg::Residual& m, DetectorResult& x) { return dds::from_msg(m, n_, x); },
+    take(residual_r_, kResidual, dds::service::kDetector, residual_msg_, det_tmp_,
+         [&](const msg::Residual& m, DetectorResult& x) { return dds::from_msg(m, bounds_, x); },
          [&](Step& s, const DetectorResult& x) { s.det = x, s.residual = true; });
-    take(signature_r_, kSignature, signature_msg_, sig_tmp_,
-         [&](const msg::FaultSignature& m, Signature& x) { return dds::from_msg(m, n_, x, method_); },
+    take(signature_r_, kSignature, dds::service::kIdentifier, signature_msg_, sig_tmp_,
+         [&](const msg::FaultSignature& m, Signature& x) { return dds::from_msg(m, bounds_, x, method_); },
          [&](Step& s, const Signature& x) { s.sig = x, s.signature = true; });
-    if (status_r_ != nullptr) take(status_r_, kStatus, status_msg_, status_tmp_,
-         [&](const msg::SupervisorStatus& m, msg::SupervisorStatus& x) {
-           x = m;
-           return std::string();
-         },
-         [&](Step& s, const msg::SupervisorStatus& x) { s.st = x, s.status = true; });
-    dds::drain(diagnosis_r_, diagnosis_msg_, [&](const msg::FaultDiagnosis& m) {
+    if (status_r_ != nullptr) take(status_r_, kStatus, dds::service::kSupervisor, status_msg_, status_tmp_,
+         [&](const msg::SupervisorStatus& m, dds::SupervisorProgress& x) { return dds::from_msg(m, bounds_, x); },
+         [&](Step& s, const dds::SupervisorProgress& x) { s.st = x, s.status = true; });
+    dds::drain_info(diagnosis_r_, diagnosis_msg_, [&](const msg::FaultDiagnosis& m, const fdds::SampleInfo& info) {
       Diagnosis d;
-      const std::string why = dds::from_msg(m, n_, d);
+      std::string why = peers_.watch().check_source(dds::service::kSupervisor, dds::participant_of(info));
+      if (why.empty()) why = dds::from_msg(m, bounds_, d);  // index < kMaxEvents: index + 1 cannot wrap
       if (!why.empty()) return rejects_[kDiagnosis].reject(m.k(), why);
-      if (m.index() >= diagnoses_.size()) {
-        diagnoses_.resize(m.index() + 1);
-        have_diag_.resize(m.index() + 1, false);
+      const size_t index = m.index();
+      if (index >= diagnoses_.size()) {
+        diagnoses_.resize(index + 1);
+        have_diag_.resize(index + 1, false);
       }
-      if (!have_diag_[m.index()]) ++diag_count_;
-      have_diag_[m.index()] = true;
-      diagnoses_[m.index()] = d;
+      if (!have_diag_[index]) ++diag_count_;
+      have_diag_[index] = true;
+      diagnoses_[index] = d;
     });
-    dds::drain(alert_r_, alert_msg_, [&](const msg::Alert& m) {
+    dds::drain_info(alert_r_, alert_msg_, [&](const msg::Alert& m, const fdds::SampleInfo& info) {
       dds::AlertEvent e;
-      const std::string why = dds::from_msg(m, n_, e);
+      std::string why = dds::from_msg(m, bounds_, e);  // its source named and its id in that source's range
+      if (why.empty()) why = peers_.watch().check_source(e.source.c_str(), dds::participant_of(info));
       if (!why.empty()) return rejects_[kAlert].reject(m.k(), why);
       const bool is_new = alerts_.count(e.alert.id) == 0;
       if (is_new && e.alert.id <= dds::kControllerAlertBase) ++supervisor_alerts_;
@@ -222,7 +242,7 @@ class RecorderService : public Service {
         log_->info("alert {} acknowledged by {}", e.alert.id, e.acknowledged_by);
       }
       if (is_new) log_->info("alert {} from {}: {}", e.alert.id, e.source, e.alert.text);
-      if (e.alert.response_index >= 0) {
+      if (e.alert.response_index >= 0) {  // < kMaxEvents (the translator)
         const auto i = static_cast<size_t>(e.alert.response_index);
         if (i >= responses_.size()) {
           responses_.resize(i + 1);
@@ -241,7 +261,7 @@ class RecorderService : public Service {
       const int64_t k = last_k_ + 1;
       const Step* s = ring_.get(k);
       if (s == nullptr || !s->complete(lockstep_)) return;
-      if (lockstep_ && (diag_count_ < s->st.diagnoses() || supervisor_alerts_ < s->st.alerts())) {
+      if (lockstep_ && (diag_count_ < s->st.diagnoses || supervisor_alerts_ < s->st.alerts)) {
         return;
       }
       score(*s);
@@ -265,6 +285,7 @@ class RecorderService : public Service {
         continue;
       }
       Step x = *s;
+      if (!have_last_) stand_ins(x.sample.k);
       if (!x.torque) x.torque_v = last_.torque_v;
       if (!x.residual) x.det = last_.det;
       if (!x.signature) x.sig = last_.sig;
@@ -276,6 +297,21 @@ class RecorderService : public Service {
     if (lost > 0) log_->warn("{} steps lost (never received)", lost);
     filled_ += filled;
     lost_ += lost;
+  }
+
+  // Stand-ins for a step missing streams before any step was scored: no torque, no residual, an
+  // inactive signature, the trajectory's start as the reference.
+  void stand_ins(int64_t k) {
+    const Vec zero = Vec::Zero(n_);
+    last_.torque_v.cmd.k = k;
+    last_.torque_v.cmd.tau = zero;
+    last_.torque_v.q_ref = p_.plant.q0;
+    last_.det.k = k;
+    last_.det.eps = last_.det.dead_zone = zero;
+    last_.sig.k = k;
+    last_.sig.active = false;
+    last_.sig.zeta_hat = last_.sig.zeta_tau = last_.sig.e = zero;
+    have_last_ = true;
   }
 
   void score(const Step& s) {
@@ -300,6 +336,7 @@ class RecorderService : public Service {
     last_.torque_v = s.torque_v;
     last_.det = s.det;
     last_.sig = s.sig;
+    have_last_ = true;
     ring_.erase(k);
     last_k_ = k;
     last_scored_ = Clock::now();
@@ -331,7 +368,8 @@ class RecorderService : public Service {
       x["step_period_us"] = nullptr;
       x["deadline_misses"] = nullptr;
     }
-    x["complete"] = complete && lost_ == 0;
+    // Complete: every step of the run scored, each with every stream.
+    x["complete"] = complete && lost_ == 0 && filled_ == 0 && last_k_ == p_.steps - 1;
     x["steps_filled_in"] = filled_;
     x["steps_lost"] = lost_;
     Json dropped = Json::object();
@@ -345,7 +383,7 @@ class RecorderService : public Service {
     x["inputs_dropped"] = dropped;
     try {
       if (trace_) trace_->finish();
-      const Json report = make_report(p_, p_.mode, last_k_ + 1, eval_,
+      const Json report = make_report(p_, run_mode_name(p_.mode), last_k_ + 1, eval_,
                                       SupervisorRecord{diagnoses, responses, alerts}, method_, timing);
       const std::string text = report.dump(2) + "\n";
       if (report_path_.empty()) {
@@ -365,6 +403,7 @@ class RecorderService : public Service {
   const SystemParams p_;
   std::shared_ptr<spdlog::logger> log_;
   std::string report_path_;
+  dds::WireBounds bounds_;
   dds::Node node_;
   int n_;
   bool lockstep_;
@@ -381,7 +420,7 @@ class RecorderService : public Service {
   fdds::DataReader* injected_r_;
   dds::HealthWriter health_;
   dds::HealthMonitor peers_;
-  std::array<RejectLog, 9> rejects_;
+  std::array<RejectLog, 10> rejects_;
   [[nodiscard]] uint64_t rejected() const {
     uint64_t n = 0;
     for (const auto& r : rejects_) n += r.count();
@@ -403,7 +442,7 @@ class RecorderService : public Service {
   dds::TorqueStep torque_tmp_;
   DetectorResult det_tmp_;
   Signature sig_tmp_;
-  msg::SupervisorStatus status_tmp_;
+  dds::SupervisorProgress status_tmp_;
   IdentifierMethod method_ = IdentifierMethod::kSeedObserver;
   std::vector<Diagnosis> diagnoses_;
   std::vector<bool> have_diag_;
@@ -417,8 +456,11 @@ class RecorderService : public Service {
   int64_t last_k_ = -1, newest_k_ = -1;
   int64_t filled_ = 0, lost_ = 0;
   Step last_;  // the last scored step's torque, residual and signature
-  Clock::time_point first_state_{}, last_scored_{}, stalled_since_{};
-  int64_t stalled_at_ = -1;
+  bool have_last_ = false;
+  bool plant_gone_ = false;
+  Clock::time_point plant_checked_{};
+  Clock::time_point first_state_{}, last_scored_{}, progress_at_{};
+  int64_t stalled_at_ = -1, scored_at_ = -1;
 };
 
 }  // namespace

@@ -1,8 +1,9 @@
 // rfdi: the command-line tool. `rfdi sim` runs a whole scenario in one process; `rfdi run` runs it
 // on the distributed system; `rfdi alerts` and `rfdi ack` are the operator's console.
 //
-// Exit status: 0 success, 1 a run-time failure (e.g. an output that cannot be written),
-// 2 bad input (flags, configuration, fault specifications) — reported before anything runs.
+// Exit status: 0 success, 1 a run-time failure (e.g. an output whose writing failed),
+// 2 bad input (flags, configuration, fault specifications, outputs that cannot be written) —
+// reported before anything runs.
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "common/config/config.h"
+#include "common/report/output.h"
 #include "common/report/report.h"
 #include "common/sim/simulation.h"
 #include "services/rfdi/summary.h"
@@ -35,6 +37,11 @@ int run_sim(const SimFlags& f) {
     p = rfdi::load_config(f.config);
   } catch (const rfdi::ConfigError& e) {
     std::cerr << "rfdi sim: " << e.what() << (std::string(e.what()).back() == '\n' ? "" : "\n");
+    return 2;
+  }
+  // Outputs that cannot be written (or would replace each other) are bad input: nothing runs.
+  if (const std::string why = rfdi::check_output_paths(f.report, f.trace); !why.empty()) {
+    std::cerr << "rfdi sim: " << why << "\n";
     return 2;
   }
   std::unique_ptr<rfdi::TraceWriter> trace;

@@ -1,6 +1,8 @@
 #include "services/rfdi/run.h"
 
+#include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -20,6 +22,7 @@
 
 #include "common/config/config.h"
 #include "common/dds/names.h"
+#include "common/report/output.h"
 #include "services/rfdi/shm.h"
 
 namespace rfdi {
@@ -136,6 +139,95 @@ bool file_exists(const std::string& p) {
   return stat(p.c_str(), &st) == 0;
 }
 
+// One rfdi run per domain on a host: two would cross-talk (each service would see two plants,
+// two supervisors). The lock is held (flock) for the whole run, and by the janitor after it.
+// Returns the lock's descriptor, or -1 with `why` set.
+int lock_domain(int domain, std::string& why) {
+  const std::string path = "/tmp/rfdi-domain-" + std::to_string(domain) + ".lock";
+  const int fd = open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+  if (fd < 0) {
+    why = "cannot open " + path + ": " + std::strerror(errno);
+    return -1;
+  }
+  if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    char buf[32] = {};
+    const ssize_t n = pread(fd, buf, sizeof buf - 1, 0);
+    const std::string holder = n > 0 ? std::string(buf, static_cast<size_t>(n)) : std::string("?");
+    why = "domain " + std::to_string(domain) + " is in use by another rfdi run (pid " +
+          holder.substr(0, holder.find('\n')) + ", lock " + path +
+          "): give this run a domain of its own (--domain)";
+    close(fd);
+    return -1;
+  }
+  const std::string me = std::to_string(getpid()) + "\n";
+  if (ftruncate(fd, 0) != 0 || pwrite(fd, me.data(), me.size(), 0) < 0) {
+    // The pid in the file is only for the message above; the lock is what counts.
+  }
+  return fd;
+}
+
+// The janitor: a child that outlives a killed rfdi run. rfdi run tells it every service's pid
+// through a pipe and, when it has cleaned up itself, "done". If the pipe closes without "done"
+// (rfdi run was killed; its services die with it, PR_SET_PDEATHSIG), the janitor waits for those
+// pids to be gone and removes the shared-memory files the run created, then exits; it holds the
+// domain lock until then, so no run starts on the domain before the files are gone.
+pid_t start_janitor(int& pipe_out, const std::set<std::string>& shm_before, int domain) {
+  int fds[2];
+  if (pipe2(fds, O_CLOEXEC) != 0) return -1;
+  const pid_t pid = fork();
+  if (pid != 0) {
+    close(fds[0]);
+    pipe_out = fds[1];
+    return pid;
+  }
+  close(fds[1]);
+  setpgid(0, 0);
+  std::set<pid_t> pids;
+  std::string buf, line;
+  bool done = false;
+  char chunk[256];
+  for (;;) {
+    const ssize_t n = read(fds[0], chunk, sizeof chunk);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    buf.append(chunk, static_cast<size_t>(n));
+    size_t nl;
+    while ((nl = buf.find('\n')) != std::string::npos) {
+      line = buf.substr(0, nl);
+      buf.erase(0, nl + 1);
+      if (line == "done") done = true;
+      else if (!line.empty()) pids.insert(static_cast<pid_t>(std::atol(line.c_str())));
+    }
+  }
+  if (done) _exit(0);
+  const auto give_up = Clock::now() + std::chrono::seconds(10);
+  for (bool any = true; any && Clock::now() < give_up;) {
+    any = false;
+    for (pid_t p : pids) any |= kill(p, 0) == 0;
+    if (any) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::set<std::string> created;
+  for (const auto& n : fastdds_shm_files()) {
+    if (shm_before.count(n) == 0) created.insert(n);
+  }
+  remove_run_shm(created, domain, pids);
+  _exit(0);
+}
+
+void tell(int fd, const std::string& line) {
+  const std::string l = line + "\n";
+  if (fd >= 0 && write(fd, l.data(), l.size()) < 0) {
+    // The janitor is gone: nothing to tell.
+  }
+}
+
+bool running(const std::vector<Child>& children, const std::string& name) {
+  for (const auto& c : children) {
+    if (c.name == name) return c.running;
+  }
+  return false;
+}
+
 }  // namespace
 
 int run_system(const RunFlags& f) {
@@ -151,6 +243,12 @@ int run_system(const RunFlags& f) {
     std::string what = e.what();
     if (!what.empty() && what.back() == '\n') what.pop_back();
     std::cerr << "rfdi run: " << what << "\n";
+    return 2;
+  }
+  // The outputs too: a report that cannot be written must not wait for the whole run to say so.
+  const std::string bad_output = check_output_paths(f.report, f.trace);
+  if (!bad_output.empty()) {
+    std::cerr << "rfdi run: " << bad_output << "\n";
     return 2;
   }
   const std::string bin = f.bin_dir.empty() ? self_dir() : f.bin_dir;
@@ -184,6 +282,13 @@ int run_system(const RunFlags& f) {
     }
   }
 
+  std::string why;
+  const int lock_fd = lock_domain(p.dds_domain, why);
+  if (lock_fd < 0) {
+    std::cerr << "rfdi run: " << why << "\n";
+    return 2;
+  }
+
   sigset_t set;
   sigemptyset(&set);
   sigaddset(&set, SIGINT);
@@ -192,6 +297,8 @@ int run_system(const RunFlags& f) {
   sigprocmask(SIG_BLOCK, &set, nullptr);
 
   const std::set<std::string> shm_before = fastdds_shm_files();
+  int janitor_fd = -1;
+  const pid_t janitor = start_janitor(janitor_fd, shm_before, p.dds_domain);
   std::vector<Child> children;
   std::ofstream service_list(dir + "/services.txt");
   for (const char* name : dds::service::kAll) {
@@ -203,13 +310,14 @@ int run_system(const RunFlags& f) {
     }
     Child c;
     c.name = name;
-    c.pid = spawn(argv, set, name, p.mode == "realtime");
+    c.pid = spawn(argv, set, name, p.mode == RunMode::kRealtime);
     c.running = c.pid > 0;
+    tell(janitor_fd, std::to_string(c.pid));
     children.push_back(c);
     service_list << name << " " << c.pid << "\n";
   }
   service_list.close();
-  std::cerr << "rfdi run: " << p.scenario << ", " << p.mode << ", domain " << p.dds_domain
+  std::cerr << "rfdi run: " << p.scenario << ", " << run_mode_name(p.mode) << ", domain " << p.dds_domain
             << ", " << p.steps << " steps; logs in " << dir << "\n";
 
   int status = 0;
@@ -233,18 +341,32 @@ int run_system(const RunFlags& f) {
       failure = describe(*c);
       status = 1;
       done = true;
-      // Realtime: give the survivors a moment to react (alert, brakes) and the recorder to see it.
-      if (p.mode == "realtime") {
-        const auto until = Clock::now() + std::chrono::duration<double>(f.linger_s);
-        while (Clock::now() < until) {
-          std::this_thread::sleep_for(std::chrono::milliseconds(20));
-          for (Child* other : reap(children)) {
+      break;
+    }
+  }
+  // A service died: the survivors react first (the alert, the safe stop: --linger seconds), then
+  // the plant is told to end its run, and the recorder, which writes the report once it has the
+  // plant's last step, gets up to 10 s to do so before everything is stopped.
+  if (!failure.empty() && failure.rfind("interrupted", 0) != 0 && running(children, dds::service::kRecorder)) {
+    std::cerr << "rfdi run: " << failure << "\n";
+    const auto wait_until = [&](Clock::time_point until, const char* name) {
+      while (Clock::now() < until && (name == nullptr || running(children, name))) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        for (Child* other : reap(children)) {
+          if (other->name != dds::service::kRecorder || !WIFEXITED(other->status) ||
+              WEXITSTATUS(other->status) != 0) {
             std::cerr << "rfdi run: " << describe(*other) << "\n";
           }
         }
       }
-      break;
+    };
+    wait_until(Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                  std::chrono::duration<double>(f.linger_s)),
+               nullptr);
+    for (auto& c : children) {
+      if (c.name == dds::service::kPlant && c.running) kill(c.pid, SIGTERM);
     }
+    wait_until(Clock::now() + std::chrono::seconds(10), dds::service::kRecorder);
   }
   if (!failure.empty()) std::cerr << "rfdi run: " << failure << "; stopping the other services\n";
   stop_all(children);
@@ -260,6 +382,10 @@ int run_system(const RunFlags& f) {
   if (!left.empty()) {
     std::cerr << "rfdi run: " << left.size() << " shared-memory file(s) still in use by another process\n";
   }
+  tell(janitor_fd, "done");
+  close(janitor_fd);
+  if (janitor > 0) waitpid(janitor, nullptr, 0);
+  close(lock_fd);
   std::cerr << "rfdi run: CPU time (s):";
   for (const auto& c : children) std::fprintf(stderr, " %s %.2f", c.name.c_str(), c.cpu_s);
   std::cerr << "\n";

@@ -3,18 +3,16 @@
 // publishes every diagnosis, alert and accommodation command as events (reliable,
 // transient-local), and rfdi/supervisor/status after each step it has processed. Operators
 // acknowledge alerts on rfdi/operator/ack; the alert is republished acknowledged.
-// It watches the heartbeats of the plant, controller, detector and identifier and the state
-// stream's deadline: a service that stops answering raises a critical alert and a safe stop.
+// It watches (PeerWatch) the heartbeats of the plant, controller, detector, identifier and
+// recorder and the state stream's deadline: a service that stops answering raises a critical
+// alert and a safe stop in every mode (the recorder: a warning), and an info alert when it
+// answers again. Every stream is taken from its owner's participant only, at plausible steps, and
+// joined by step (StepJoin): after a gap the supervisor goes on from the first complete step past
+// it.
 #include <algorithm>
-#include <set>
 
-#include "common/dds/health.h"
-#include "common/dds/names.h"
-#include "common/dds/translate.h"
 #include "common/sim/simulation.h"
-#include "common/util/step_ring.h"
 #include "idl/rfdiPubSubTypes.h"
-#include "services/common/log.h"
 #include "services/common/peers.h"
 #include "services/common/service.h"
 
@@ -24,20 +22,23 @@ namespace {
 namespace fdds = eprosima::fastdds::dds;
 using dds::Clock;
 
-constexpr std::array<const char*, 4> kWatched = {dds::service::kPlant, dds::service::kController,
-                                                 dds::service::kDetector, dds::service::kIdentifier};
+const std::vector<std::string> kWatched = {dds::service::kPlant, dds::service::kController,
+                                           dds::service::kDetector, dds::service::kIdentifier,
+                                           dds::service::kRecorder};
 
 class SupervisorService : public Service {
  public:
   SupervisorService(const SystemParams& p, std::shared_ptr<spdlog::logger> log)
       : p_(p),
         log_(std::move(log)),
+        bounds_(wire_bounds(p)),
         node_("rfdi-supervisor", p.dds_domain, p.dds_profile_file, estimator_dispatch(p)),
         model_(make_estimator_model(p)),
         supervisor_(*model_, p.supervisor),
         n_(model_->dof()),
-        realtime_(p.mode == "realtime"),
+        realtime_(p.mode == RunMode::kRealtime),
         timeout_(lost_after(p)),
+        join_(run_pace(p)),
         state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, dds::profile::kStateWatchReader)),
         residual_r_(node_.reader<msg::ResidualPubSubType>(dds::topic::kResidual, dds::profile::kStreamReader)),
         signature_r_(node_.reader<msg::FaultSignaturePubSubType>(dds::topic::kSignature, dds::profile::kStreamReader)),
@@ -47,11 +48,12 @@ class SupervisorService : public Service {
         alert_w_(node_.writer<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventWriter)),
         status_w_(node_.writer<msg::SupervisorStatusPubSubType>(dds::topic::kStatus, dds::profile::kStreamWriter)),
         health_(node_, dds::service::kSupervisor, p.heartbeat_period_s),
-        peers_(node_),
+        peers_(node_, timeout_, bounds_),
         state_rejects_(*log_, dds::topic::kState),
         residual_rejects_(*log_, dds::topic::kResidual),
         signature_rejects_(*log_, dds::topic::kSignature),
-        ack_rejects_(*log_, dds::topic::kAck) {
+        ack_rejects_(*log_, dds::topic::kAck),
+        health_rejects_(*log_, dds::topic::kHealth) {
     events_.reserve(64);
   }
 
@@ -60,10 +62,12 @@ class SupervisorService : public Service {
   int run() override {
     node_.enable();
     node_.run([&] {
+      const auto now = Clock::now();
+      // Its own stall is not the plant's silence either.
+      last_state_at_ += peers_.update(now, [&](const std::string& why) { health_rejects_.reject(-1, why); });
+      refer_to_plant(join_, peers_);
       drain_inputs();
       process();
-      const auto now = Clock::now();
-      last_state_at_ += peers_.update(now);  // its own stall is not the plant's silence either
       watch(now);
       if (health_.beat().state() == msg::STARTING && dds::Node::matched(state_r_) >= 1 &&
           dds::Node::matched(residual_r_) >= 1 && dds::Node::matched(signature_r_) >= 1 &&
@@ -72,63 +76,48 @@ class SupervisorService : public Service {
         log_->info("ready");
       }
       auto& b = health_.beat();
-      b.last_step(last_k_);
+      b.last_step(join_.last());
       b.steps(steps_);
       b.rejected(state_rejects_.count() + residual_rejects_.count() + signature_rejects_.count() +
-                 ack_rejects_.count());
+                 ack_rejects_.count() + health_rejects_.count());
       health_.tick(now);
-      const auto wait = std::min<std::chrono::nanoseconds>(health_.until_due(now), timeout_ / 4);
-      peers_.waiting_until(Clock::now() + std::max<std::chrono::nanoseconds>(wait, std::chrono::milliseconds(1)));
-      return wait;
+      return std::min<std::chrono::nanoseconds>(health_.until_due(now), timeout_ / 4);
     });
     return 0;
   }
 
  private:
-  template <typename M, typename T, typename F>
-  void take(fdds::DataReader* r, M& buf, T& tmp, StepRing<T>& ring, RejectLog& rejects, F parse) {
-    dds::drain(r, buf, [&](const M& m) {
-      const std::string why = parse(m, tmp);
-      if (!why.empty()) return rejects.reject(m.k(), why);
-      if (m.k() <= last_k_ || ring.has(m.k())) {
-        return rejects.reject(m.k(), "a step from the past or a duplicate");
-      }
-      ring.put(m.k()) = tmp;
-    });
-  }
-
   void drain_inputs() {
-    take(state_r_, state_msg_, state_tmp_, states_, state_rejects_, [&](const msg::JointState& m, JointSample& s) {
-      last_state_at_ = Clock::now();
-      return dds::from_msg(m, n_, s);
-    });
-    take(residual_r_, residual_msg_, residual_tmp_, residuals_, residual_rejects_,
-         [&](const msg::Residual& m, DetectorResult& r) { return dds::from_msg(m, n_, r); });
-    take(signature_r_, signature_msg_, signature_tmp_, signatures_, signature_rejects_,
-         [&](const msg::FaultSignature& m, Signature& s) {
-           IdentifierMethod method;
-           return dds::from_msg(m, n_, s, method);
-         });
+    const auto& watch = peers_.watch();
+    const int states = take_step<0>(state_r_, state_msg_, state_tmp_, join_, watch, dds::service::kPlant, state_rejects_,
+                 [&](const msg::JointState& m, JointSample& x) { return dds::from_msg(m, bounds_, x); });
+    if (states > 0) last_state_at_ = Clock::now();
+    take_step<1>(residual_r_, residual_msg_, residual_tmp_, join_, watch, dds::service::kDetector,
+                 residual_rejects_,
+                 [&](const msg::Residual& m, DetectorResult& x) { return dds::from_msg(m, bounds_, x); });
+    take_step<2>(signature_r_, signature_msg_, signature_tmp_, join_, watch, dds::service::kIdentifier,
+                 signature_rejects_, [&](const msg::FaultSignature& m, Signature& x) {
+                   IdentifierMethod method;
+                   return dds::from_msg(m, bounds_, x, method);
+                 });
     dds::drain(ack_r_, ack_msg_, [&](const msg::AlertAck& m) { on_ack(m); });
   }
 
   void process() {
-    for (;;) {
-      const int64_t k = last_k_ + 1;
-      if (!(states_.has(k) && residuals_.has(k) && signatures_.has(k))) return;
-      const JointSample& s = *states_.get(k);
-      const SupervisorStep& out = supervisor_.step(s, *residuals_.get(k), *signatures_.get(k));
+    for (int64_t k = join_.next(); k >= 0; k = join_.next()) {
+      if (join_.last() >= 0 && k != join_.last() + 1) {
+        log_->warn("skipped to step {} (steps {}..{} incomplete)", k, join_.last() + 1, k - 1);
+      }
+      const SupervisorStep& out =
+          supervisor_.step(join_.get<0>(k), join_.get<1>(k), join_.get<2>(k));
       publish(out, k);
-      states_.erase(k);
-      residuals_.erase(k);
-      signatures_.erase(k);
-      last_k_ = k;
+      join_.done(k);
       ++steps_;
+      const dds::SupervisorProgress progress{k, static_cast<uint32_t>(supervisor_.diagnoses().size()),
+                                             static_cast<uint32_t>(supervisor_.alerts().size()),
+                                             commands_};
       msg::SupervisorStatus st;
-      st.k(k);
-      st.diagnoses(static_cast<uint32_t>(supervisor_.diagnoses().size()));
-      st.alerts(static_cast<uint32_t>(supervisor_.alerts().size()));
-      st.commands(commands_);
+      dds::to_msg(progress, st);
       status_w_->write(&st);
       if (health_.beat().state() == msg::READY) health_.beat().state(msg::RUNNING);
       if (k == p_.steps - 1) health_.beat().state(msg::FINISHED);
@@ -176,60 +165,66 @@ class SupervisorService : public Service {
   }
 
   void on_ack(const msg::AlertAck& m) {
-    const std::string who = m.who().to_string();
-    if (!supervisor_.acknowledge(m.id())) {
-      if (m.id() > dds::kControllerAlertBase) return;  // the controller's own alert
-      return ack_rejects_.reject(-1, "acknowledgement of unknown alert " + std::to_string(m.id()));
+    dds::AckEvent a;
+    const std::string why = dds::from_msg(m, bounds_, a);
+    if (!why.empty()) return ack_rejects_.reject(-1, why);
+    const std::string who = a.who;
+    if (!supervisor_.acknowledge(a.id)) {
+      if (a.id > dds::kControllerAlertBase) return;  // the controller's or the plant's own alert
+      return ack_rejects_.reject(-1, "acknowledgement of unknown alert " + std::to_string(a.id));
     }
     for (auto& e : events_) {
-      if (e.alert.id != m.id() || e.alert.acknowledged) continue;
+      if (e.alert.id != a.id || e.alert.acknowledged) continue;
       e.alert.acknowledged = true;
       e.acknowledged_by = who.empty() ? "operator" : who;
       write_alert(e);
-      log_->info("alert {} acknowledged by {}", m.id(), e.acknowledged_by);
+      log_->info("alert {} acknowledged by {}", a.id, e.acknowledged_by);
     }
   }
 
-  // A watched service silent for longer than the timeout during a run, or the state stream past
-  // its deadline (realtime), is lost: once per service.
+  // A watched service lost during a run (PeerWatch), or the state stream past its deadline
+  // (realtime): once per loss; a lost service that answers again is announced too.
   void watch(Clock::time_point now) {
-    if (last_k_ < 0 || last_k_ >= p_.steps - 1) return;
-    const bool check_pids = now - last_pid_check_ >= std::chrono::milliseconds(5);
-    if (check_pids) last_pid_check_ = now;
-    for (const char* name : kWatched) {
-      if (lost_.count(name) != 0) continue;
-      const auto* peer = peers_.peer(name);
-      std::string why;
-      if (peer == nullptr) {
-        why = "no heartbeat seen";
-      } else if (check_pids && dds::HealthMonitor::process_gone(*peer)) {
-        why = fmt::format("its process {} is gone", peer->last.pid());
-      } else if (now - peer->seen > timeout_) {
-        why = fmt::format("no heartbeat for {:.0f} ms",
-                          std::chrono::duration<double, std::milli>(now - peer->seen).count());
+    std::vector<dds::PeerWatch::Event> events;
+    auto& watch = peers_.watch();
+    watch.take_events(events);
+    const int64_t last = join_.last();
+    const bool running = last >= 0 && last < p_.steps - 1;
+    if (running) {
+      const bool check_pids = now - last_pid_check_ >= std::chrono::milliseconds(5);
+      if (check_pids) last_pid_check_ = now;
+      watch.watch(kWatched, now, check_pids, events);
+      // The state stream's deadline (dds.service_timeout_ms, timed here rather than by a DDS
+      // deadline so that a stall of this process is not held against the plant).
+      if (realtime_ && last_state_at_ != Clock::time_point{} && now - last_state_at_ > timeout_ &&
+          watch.declare_lost(dds::service::kPlant)) {
+        events.push_back({dds::PeerWatch::Event::kLost, dds::service::kPlant,
+                          fmt::format("no state for {:.0f} ms",
+                                      std::chrono::duration<double, std::milli>(now - last_state_at_).count())});
       }
-      // The state stream's deadline (the profile's 30 ms DDS deadline, timed here so that a
-      // stall of this process is not held against the plant).
-      if (name == std::string(dds::service::kPlant) && why.empty() && realtime_ &&
-          last_state_at_ != Clock::time_point{} && now - last_state_at_ > timeout_) {
-        why = fmt::format("no state for {:.0f} ms",
-                          std::chrono::duration<double, std::milli>(now - last_state_at_).count());
+    }
+    for (const auto& e : events) {
+      const double t = std::max<int64_t>(last, 0) * p_.dt;
+      if (e.kind == dds::PeerWatch::Event::kRestarted) {
+        log_->warn("{} restarted: {}", e.name, e.why);
+      } else if (e.kind == dds::PeerWatch::Event::kRecovered) {
+        publish(supervisor_.service_recovered(e.name, e.why, last, t), last);
+      } else {
+        publish(supervisor_.service_lost(e.name, e.why, last, t), last);
       }
-      if (why.empty()) continue;
-      lost_.insert(name);
-      const SupervisorStep& out = supervisor_.service_lost(name, why, last_k_, last_k_ * p_.dt);
-      publish(out, last_k_);
     }
   }
 
   const SystemParams p_;
   std::shared_ptr<spdlog::logger> log_;
+  dds::WireBounds bounds_;
   dds::Node node_;
   std::unique_ptr<RobotModel> model_;
   Supervisor supervisor_;
   int n_;
   bool realtime_;
   std::chrono::nanoseconds timeout_;
+  StepJoin<JointSample, DetectorResult, Signature> join_;
   fdds::DataReader* state_r_;
   fdds::DataReader* residual_r_;
   fdds::DataReader* signature_r_;
@@ -240,7 +235,7 @@ class SupervisorService : public Service {
   fdds::DataWriter* status_w_;
   dds::HealthWriter health_;
   dds::HealthMonitor peers_;
-  RejectLog state_rejects_, residual_rejects_, signature_rejects_, ack_rejects_;
+  RejectLog state_rejects_, residual_rejects_, signature_rejects_, ack_rejects_, health_rejects_;
   msg::JointState state_msg_;
   msg::Residual residual_msg_;
   msg::FaultSignature signature_msg_;
@@ -248,14 +243,9 @@ class SupervisorService : public Service {
   JointSample state_tmp_;
   DetectorResult residual_tmp_;
   Signature signature_tmp_;
-  StepRing<JointSample> states_;
-  StepRing<DetectorResult> residuals_;
-  StepRing<Signature> signatures_;
   std::vector<dds::AlertEvent> events_;
-  std::set<std::string> lost_;
   uint32_t commands_ = 0;
   Clock::time_point last_state_at_{}, last_pid_check_{};
-  int64_t last_k_ = -1;
   uint64_t steps_ = 0;
 };
 

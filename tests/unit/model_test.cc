@@ -5,6 +5,7 @@
 #include <Eigen/Eigenvalues>
 #include <random>
 
+#include "common/config/config.h"
 #include "common/model/robot_model.h"
 
 namespace rfdi {
@@ -12,7 +13,7 @@ namespace {
 
 class ModelTest : public ::testing::Test {
  protected:
-  Wam2Model model_{Wam2Params{}};
+  Wam2Model model_{default_params().model};
   std::mt19937 rng_{7};
   Vec random_vec(double scale) {
     std::uniform_real_distribution<double> u(-scale, scale);
