@@ -10,6 +10,25 @@ endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O2")
 add_compile_options(-Wall -Wextra)
 
+# RFDI_SANITIZE: everything built with AddressSanitizer and UndefinedBehaviorSanitizer; any report
+# ends the process (no recovery), so a test that triggers one fails (./deploy/test.sh --sanitize).
+option(RFDI_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(RFDI_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# RFDI_FUZZ: only the libFuzzer harnesses of tests/fuzz/ and the libraries they need, everything
+# instrumented for coverage, AddressSanitizer and UndefinedBehaviorSanitizer. Needs clang++
+# (-DCMAKE_CXX_COMPILER=clang++); deploy/fuzz.sh configures, builds and runs it.
+option(RFDI_FUZZ "Build only the libFuzzer harnesses (clang++)" OFF)
+if(RFDI_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer -gline-tables-only)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Protobuf REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
@@ -76,6 +95,17 @@ target_include_directories(rfdi_msgs PUBLIC ${CMAKE_BINARY_DIR} ${IDL_OUT})
 target_compile_options(rfdi_msgs PRIVATE -w)
 target_link_libraries(rfdi_msgs PUBLIC fastrtps)
 
+if(RFDI_FUZZ)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
+if(RFDI_SANITIZE)
+  # Fast DDS's own new-delete-type-mismatch, in its writer's and reader's destructors only, is let
+  # through in every program that uses it (deploy/sanitize/fastdds_delete.cc says why and how).
+  add_library(rfdi_fastdds_delete OBJECT deploy/sanitize/fastdds_delete.cc)
+  target_link_libraries(rfdi_msgs INTERFACE $<TARGET_OBJECTS:rfdi_fastdds_delete>)
+endif()
+
 # --- DDS helpers (participant, translators, heartbeats) and the services' shared shell ----------
 add_library(rfdi_dds common/dds/node.cc common/dds/translate.cc common/dds/health.cc common/dds/outbox.cc
             common/dds/peer_watch.cc)
@@ -116,6 +146,7 @@ if(BUILD_TESTING)
   add_subdirectory(tests)
 endif()
 find_package(benchmark QUIET)
-if(benchmark_FOUND)
+# Timings of a sanitized build measure the sanitizers: no benchmarks then.
+if(benchmark_FOUND AND NOT RFDI_SANITIZE)
   add_subdirectory(bench)
 endif()

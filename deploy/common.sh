@@ -5,7 +5,7 @@ BUILD="${RFDI_BUILD_DIR:-$ROOT/build}"
 
 PACKAGES=(cmake ninja-build g++ pkg-config libeigen3-dev libprotobuf-dev protobuf-compiler
           libspdlog-dev libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
-          gnuplot-nox libfastrtps-dev fastddsgen fastdds-tools)
+          gnuplot-nox libfastrtps-dev fastddsgen fastdds-tools clang libfuzzer-14-dev)
 
 install_packages() {
   local missing=()
@@ -21,7 +21,11 @@ install_packages() {
   fi
 }
 
+# build [TARGET...]: configures and builds $BUILD; with RFDI_SANITIZE=ON (test.sh --sanitize) under
+# AddressSanitizer and UndefinedBehaviorSanitizer, otherwise plain (also a directory configured
+# sanitized before).
 build() {
-  cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=ON >/dev/null
+  cmake -S "$ROOT" -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=ON \
+    -DRFDI_SANITIZE="${RFDI_SANITIZE:-OFF}" >/dev/null
   if (($#)); then cmake --build "$BUILD" -j "$(nproc)" --target "$@"; else cmake --build "$BUILD" -j "$(nproc)"; fi
 }

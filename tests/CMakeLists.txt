@@ -33,3 +33,18 @@ add_dependencies(system_test rfdi rfdi_rogue)
 gtest_discover_tests(system_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "system_test."
                      PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
                      TIMEOUT 600 DISCOVERY_TIMEOUT 60)
+
+# The libFuzzer harnesses (tests/fuzz/): fuzz.build has deploy/fuzz.sh build them with clang in a
+# tree of their own inside this one (fuzz/); then each runs RFDI_FUZZ_TEST_RUNS inputs from its
+# seeds with a fixed seed, and fails on any crash.
+include(${CMAKE_SOURCE_DIR}/tests/fuzz/harnesses.cmake)
+set(RFDI_FUZZ_TEST_RUNS 20000 CACHE STRING "Inputs each fuzz harness runs in the test suite")
+set(RFDI_FUZZ_ENV "RFDI_FUZZ_BUILD_DIR=${CMAKE_BINARY_DIR}/fuzz")
+add_test(NAME fuzz.build COMMAND ${CMAKE_SOURCE_DIR}/deploy/fuzz.sh --build-only)
+set_tests_properties(fuzz.build PROPERTIES FIXTURES_SETUP fuzz_build TIMEOUT 1800
+                     ENVIRONMENT "${RFDI_FUZZ_ENV}")
+foreach(h ${RFDI_FUZZ_HARNESSES})
+  add_test(NAME fuzz.${h} COMMAND ${CMAKE_SOURCE_DIR}/deploy/fuzz.sh --no-build ${RFDI_FUZZ_TEST_RUNS} ${h})
+  set_tests_properties(fuzz.${h} PROPERTIES FIXTURES_REQUIRED fuzz_build TIMEOUT 600
+                       ENVIRONMENT "${RFDI_FUZZ_ENV}")
+endforeach()
