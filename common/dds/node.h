@@ -158,13 +158,27 @@ inline ParticipantId participant_of(const fdds::SampleInfo& info) {
   return id;
 }
 
+// Samples whose bytes the generated code could not decode (Fast CDR throws out of
+// take_next_sample, e.g. on a boolean byte other than 0 or 1): counted, never delivered.
+inline std::atomic<uint64_t>& undecodable_samples() {
+  static std::atomic<uint64_t> n{0};
+  return n;
+}
+
 // Takes every sample waiting on `r`, calling on_sample(const T&, const SampleInfo&) for each
 // valid one. Returns how many were taken.
 template <typename T, typename F>
 int drain_info(fdds::DataReader* r, T& buffer, F&& on_sample) {
   fdds::SampleInfo info;
   int count = 0;
-  while (r->take_next_sample(&buffer, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+  for (int undecodable = 0; undecodable < 64;) {
+    try {
+      if (r->take_next_sample(&buffer, &info) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) break;
+    } catch (const std::exception&) {
+      ++undecodable_samples();
+      ++undecodable;  // bounded: a sample that keeps throwing cannot hold the loop
+      continue;
+    }
     if (!info.valid_data) continue;
     ++count;
     on_sample(static_cast<const T&>(buffer), static_cast<const fdds::SampleInfo&>(info));
@@ -176,14 +190,7 @@ int drain_info(fdds::DataReader* r, T& buffer, F&& on_sample) {
 // Returns how many were taken.
 template <typename T, typename F>
 int drain(fdds::DataReader* r, T& buffer, F&& on_sample) {
-  fdds::SampleInfo info;
-  int count = 0;
-  while (r->take_next_sample(&buffer, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-    if (!info.valid_data) continue;
-    ++count;
-    on_sample(static_cast<const T&>(buffer));
-  }
-  return count;
+  return drain_info(r, buffer, [&](const T& m, const fdds::SampleInfo&) { on_sample(m); });
 }
 
 }  // namespace rfdi::dds

@@ -1,5 +1,6 @@
 #include "common/dds/peer_watch.h"
 
+#include <algorithm>
 #include <string>
 
 namespace rfdi::dds {
@@ -11,6 +12,7 @@ void PeerWatch::begin(Clock::time_point now) {
   if (last_begin_ != Clock::time_point{} && now - last_begin_ > stall_limit()) {
     const auto stall = now - last_begin_;
     for (auto& [name, p] : peers_) p.seen += stall;
+    if (last_heard_ != Clock::time_point{}) last_heard_ += stall;
     discounted_ += stall;
   }
   last_begin_ = now;
@@ -27,6 +29,7 @@ std::string PeerWatch::beat(const msg::Heartbeat& h, const ParticipantId& from, 
   auto it = peers_.find(name);
   if (it == peers_.end()) {
     peers_[name] = Peer{h, from, now, false};
+    last_heard_ = std::max(last_heard_, now);
     return {};
   }
   Peer& p = it->second;
@@ -47,6 +50,7 @@ std::string PeerWatch::beat(const msg::Heartbeat& h, const ParticipantId& from, 
   p.last = h;
   p.participant = from;
   p.seen = now;
+  last_heard_ = std::max(last_heard_, now);
   if (p.lost && (h.state() == msg::READY || h.state() == msg::RUNNING)) {
     p.lost = false;
     pending_.push_back({Event::kRecovered, name, "pid " + std::to_string(h.pid())});
@@ -60,8 +64,10 @@ void PeerWatch::watch(const std::vector<std::string>& names, Clock::time_point n
   for (const auto& name : names) {
     auto it = peers_.find(name);
     if (it == peers_.end()) {
-      // Never seen: lost once the watch has run for the timeout without a heartbeat from it.
-      if (now - watch_start_ <= timeout_) continue;
+      // Never seen: lost once the watch has run for a while without a heartbeat from it. Longer
+      // than the timeout: the plant starts the run once it has seen everyone, and discovery
+      // between two other services may take a little longer than that.
+      if (now - watch_start_ <= std::max<Clock::duration>(timeout_, kFirstSightGrace)) continue;
       Peer& p = peers_[name];
       p.lost = true;
       p.seen = now;
@@ -75,7 +81,8 @@ void PeerWatch::watch(const std::vector<std::string>& names, Clock::time_point n
     std::string why;
     if (check_pids && local(p.last) && p.last.pid() != 0 && gone_(p.last.pid())) {
       why = "its process " + std::to_string(p.last.pid()) + " is gone";
-    } else if (now - p.seen > timeout_) {
+    } else if (now - p.seen > timeout_ && (heard_since(p.seen + timeout_ / 2) ||
+                                           now - p.seen > kSharedSilenceLimit)) {
       why = "no heartbeat for " +
             std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(now - p.seen).count()) +
             " ms";

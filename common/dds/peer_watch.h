@@ -10,7 +10,11 @@
 // the new process.
 //
 // Loss: a watched peer is lost once its process is gone from this host, or it has been silent for
-// longer than the timeout (unless its last heartbeat said FINISHED or SHUTTING_DOWN). Silence is counted only while the watcher itself was attentive: if the
+// longer than the timeout while other services were heard (unless its last heartbeat said
+// FINISHED or SHUTTING_DOWN). A silence every service shares is a stall of the delivery to this
+// watcher, not a failure of each: a writer to the port of a process that died holding its lock
+// waits for Fast DDS's shared-memory watchdog (1 s), and every service writes its heartbeat to
+// every other; such a silence counts only beyond kSharedSilenceLimit. Silence is counted only while the watcher itself was attentive: if the
 // watcher's own loop stalled (the machine paused it, a write blocked), the stall is not held
 // against the peers. A lost peer that beats again, READY or RUNNING, has recovered.
 #pragma once
@@ -78,13 +82,21 @@ class PeerWatch {
   [[nodiscard]] Clock::duration discounted() const { return discounted_; }
   [[nodiscard]] bool local(const msg::Heartbeat& h) const { return h.host().to_string() == host_; }
 
+  // How long a watched peer may go unseen from the start of the watch before it is lost.
+  static constexpr Clock::duration kFirstSightGrace = std::chrono::seconds(1);
+  // How long a silence every service shares may last before it counts (longer than the
+  // shared-memory watchdog's period).
+  static constexpr Clock::duration kSharedSilenceLimit = std::chrono::milliseconds(1500);
+  // Whether any service was heard after `t`.
+  [[nodiscard]] bool heard_since(Clock::time_point t) const { return last_heard_ > t; }
+
  private:
   std::string host_;
   Clock::duration timeout_;
   ProcessGone gone_;
   std::map<std::string, Peer> peers_;
   std::vector<Event> pending_;
-  Clock::time_point last_begin_{}, watch_start_{};
+  Clock::time_point last_begin_{}, watch_start_{}, last_heard_{};
   Clock::duration discounted_{0};
   uint64_t rejected_ = 0;
 };

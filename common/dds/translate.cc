@@ -38,6 +38,13 @@ msg::JointAction to_wire(JointAction v) {
   }
   throw std::logic_error("not a JointAction: " + std::to_string(static_cast<int>(v)));
 }
+// A JointAction sent as a number (TorqueCommand.actions, AccommodationCommand.joint).
+static bool action_from_number(uint32_t v, JointAction& out) {
+  for (msg::JointAction w : {msg::TRACK, msg::CUT, msg::BRAKE, msg::CUT_BRAKE}) {
+    if (v == static_cast<uint32_t>(w)) return from_wire(w, out);
+  }
+  return false;
+}
 bool from_wire(msg::JointAction v, JointAction& out) {
   switch (v) {
     case msg::TRACK: out = JointAction::kTrack; return true;
@@ -406,7 +413,7 @@ void to_msg(const TorqueStep& s, msg::TorqueCommand& m) {
   m.time_scale(s.cmd.time_scale);
   put(s.q_ref, m.q_ref());
   m.actions().resize(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) m.actions()[i] = to_wire(s.in_force.joint[i]);
+  for (int i = 0; i < n; ++i) m.actions()[i] = static_cast<uint32_t>(to_wire(s.in_force.joint[i]));
   m.stop(s.in_force.stop);
 }
 
@@ -428,8 +435,8 @@ std::string from_msg(const msg::TorqueCommand& m, const WireBounds& b, TorqueSte
   }
   s.in_force = AccommodationCommand{};
   for (int i = 0; i < n; ++i) {
-    if (!from_wire(m.actions()[i], s.in_force.joint[i])) {
-      return unknown(("actions[" + std::to_string(i + 1) + "]").c_str(), number(m.actions()[i]));
+    if (!action_from_number(m.actions()[i], s.in_force.joint[i])) {
+      return unknown(("actions[" + std::to_string(i + 1) + "]").c_str(), m.actions()[i]);
     }
   }
   s.in_force.stop = m.stop();
@@ -588,7 +595,7 @@ void to_msg(const AccommodationEvent& e, int n, msg::AccommodationCommand& m) {
   m.decided_step(e.decided_step);
   m.apply_step(e.cmd.apply_step);
   m.joint().resize(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) m.joint()[i] = to_wire(e.cmd.joint[i]);
+  for (int i = 0; i < n; ++i) m.joint()[i] = static_cast<uint32_t>(to_wire(e.cmd.joint[i]));
   m.time_scale(e.cmd.time_scale);
   m.stop(e.cmd.stop);
   m.reason(fit(e.reason, kMaxReason));
@@ -613,8 +620,8 @@ std::string from_msg(const msg::AccommodationCommand& m, const WireBounds& b, Ac
   if (!why.empty()) return why;
   e.cmd = AccommodationCommand{};
   for (int i = 0; i < n; ++i) {
-    if (!from_wire(m.joint()[i], e.cmd.joint[i])) {
-      return unknown(("joint[" + std::to_string(i + 1) + "]").c_str(), number(m.joint()[i]));
+    if (!action_from_number(m.joint()[i], e.cmd.joint[i])) {
+      return unknown(("joint[" + std::to_string(i + 1) + "]").c_str(), m.joint()[i]);
     }
   }
   e.seq = m.seq();

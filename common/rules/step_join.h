@@ -4,8 +4,10 @@
 // ring of its own with the same rules). docs/design.md, "Timing".
 //
 // Which steps are taken (put()): a step of the run (0 <= k < steps), after the last one processed,
-// not already held, and not implausibly far ahead of the stream's newest: at most
-//   newest + 1 + rate * (time since newest) + slack
+// not already held, and not implausibly far ahead: at most
+//   from + 1 + rate * (time since from) + slack
+// from the stream's newest sample or from the step the plant last said it was at (its
+// heartbeat, set_reference()), whichever reaches further
 // where rate is 1/dt when the plant is paced by the clock (realtime) and max_rate otherwise. A
 // forged or corrupted step number far ahead would otherwise make the service skip every real step
 // before it. Rejections say why; the caller counts them.
@@ -84,22 +86,28 @@ class StepJoin {
     }
     if (k <= last_) return "step " + std::to_string(k) + " already past (last " + std::to_string(last_) + ")";
     if (std::get<I>(rings_).has(k)) return "a second sample of step " + std::to_string(k);
-    const int64_t from = newest_[I] >= 0 ? newest_[I] : reference_;
-    if (from >= 0) {
-      const double since = std::max(0.0, now_s - (newest_[I] >= 0 ? newest_at_[I] : reference_at_));
-      const double limit = static_cast<double>(from) + 1.0 + pace_.rate * since +
-                           static_cast<double>(pace_.slack);
-      if (static_cast<double>(k) > limit) {
-        return "step " + std::to_string(k) + " is implausibly far ahead (newest " +
-               std::to_string(from) + ", at most " + std::to_string(static_cast<int64_t>(limit)) +
-               " by now)";
-      }
+    // The furthest step plausible by now, from the stream's newest sample and from where the
+    // plant said the run was (a reader that stalled takes its newest sample late: its arrival
+    // time alone would make the steps the plant took meanwhile look implausible).
+    double limit = -1.0;
+    const auto reach = [&](int64_t from, double at) {
+      const double since = std::max(0.0, now_s - at);
+      limit = std::max(limit, static_cast<double>(from) + 1.0 + pace_.rate * since +
+                                  static_cast<double>(pace_.slack));
+    };
+    if (newest_[I] >= 0) reach(newest_[I], newest_at_[I]);
+    if (reference_ >= 0) reach(reference_, reference_at_);
+    if (limit >= 0.0 && static_cast<double>(k) > limit) {
+      return "step " + std::to_string(k) + " is implausibly far ahead (newest " +
+             std::to_string(std::max(newest_[I], reference_)) + ", at most " +
+             std::to_string(static_cast<int64_t>(limit)) + " by now)";
     }
     return {};
   }
 
-  // Where the run is, from a trusted source (the plant's heartbeat), for streams that have not
-  // delivered anything yet (a service that joins a running system).
+  // Where the run is, from a trusted source (the plant's heartbeat, its pid and participant bound),
+  // at now_s: step k. Lets a stream that has delivered nothing yet (a service joining a running
+  // system), or whose reader stalled, take the steps the plant has made meanwhile.
   void set_reference(int64_t k, double now_s) {
     reference_ = k;
     reference_at_ = now_s;

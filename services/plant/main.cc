@@ -157,6 +157,8 @@ class PlantService : public Service {
       o.id = m.id();
       FaultSpec f;
       std::string why = finished_ ? std::string("the run is over") : dds::from_msg(m, bounds_, f);
+      // Its answer must be a step of the run (InjectionResult.onset_step < steps).
+      if (why.empty() && f.onset_s >= p_.duration_s) why = "the onset is after the run's end";
       if (why.empty()) {
         try {
           o.fault = plant_.inject(f);
@@ -177,7 +179,7 @@ class PlantService : public Service {
         o.reason = why;
         o.fault.joint = static_cast<int>(m.joint()) - 1;
         if (!dds::from_wire(m.type(), o.fault.type)) o.fault.type = FaultType::kFreeSwinging;
-        log_->warn("injection {} by {} refused: {}", m.id(), m.who().to_string(), why);
+        log_->warn("injection {} refused: {}", m.id(), why);
       }
       msg::InjectionResult r;
       dds::to_msg(o, r);

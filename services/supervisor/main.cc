@@ -197,6 +197,8 @@ class SupervisorService : public Service {
       // The state stream's deadline (dds.service_timeout_ms, timed here rather than by a DDS
       // deadline so that a stall of this process is not held against the plant).
       if (realtime_ && last_state_at_ != Clock::time_point{} && now - last_state_at_ > timeout_ &&
+          (watch.heard_since(last_state_at_ + timeout_ / 2) ||
+           now - last_state_at_ > dds::PeerWatch::kSharedSilenceLimit) &&
           watch.declare_lost(dds::service::kPlant)) {
         events.push_back({dds::PeerWatch::Event::kLost, dds::service::kPlant,
                           fmt::format("no state for {:.0f} ms",

@@ -136,6 +136,19 @@ TEST(StepJoin, RejectsPastDuplicateOutsideTheRunAndImplausiblyFarAhead) {
   EXPECT_EQ(j.put<0>(900, 1, 11.1), "");
 }
 
+TEST(StepJoin, AReaderThatStalledTakesTheStepsThePlantSaysItMadeMeanwhile) {
+  // The reader stalled 2 s: the last sample from before the stall is taken only after it, at
+  // 12.0 s, and the next one it holds is 2000 steps further. By the arrival times alone that
+  // jump is implausible; by the plant's heartbeat (step 2100 at 11.99 s) it is not.
+  StepJoin<int> alone(StepPace{100000, 1000.0, 20}, 4096), told(StepPace{100000, 1000.0, 20}, 4096);
+  for (auto* j : {&alone, &told}) ASSERT_EQ(j->put<0>(100, 0, 12.0), "");
+  told.set_reference(2100, 11.99);
+  EXPECT_NE(alone.put<0>(2101, 0, 12.0).find("implausibly far ahead"), std::string::npos);
+  EXPECT_EQ(told.put<0>(2101, 0, 12.0), "");
+  // The plant's word reaches only as far as its pace: 100 steps past it is still refused.
+  EXPECT_NE(told.put<0>(2230, 0, 12.0).find("implausibly far ahead"), std::string::npos);
+}
+
 TEST(StepJoin, ResynchronisesToTheEarliestCompleteStepOnceEveryStreamHasPassedAGap) {
   StepJoin<int, int> j(StepPace{1000, kMaxUnpacedRate, 20}, 64);
   for (int64_t k : {0, 1, 2}) {
@@ -204,6 +217,30 @@ TEST(PeerWatch, AHeartbeatFromAnotherProcessIsRejectedWhileTheFirstLives) {
   EXPECT_TRUE(ev.empty());
 }
 
+TEST(PeerWatch, ASilenceEveryoneSharesIsADeliveryStallUntilItLastsTooLong) {
+  Procs procs;
+  dds::PeerWatch w("here", 50ms, procs.gone());
+  auto t = dds::Clock::now();
+  std::vector<dds::PeerWatch::Event> ev;
+  w.begin(t);
+  ASSERT_EQ(w.beat(beat("detector", 1), dds::ParticipantId{1}, t), "");
+  ASSERT_EQ(w.beat(beat("identifier", 2), dds::ParticipantId{2}, t), "");
+  // Nobody heard for 1 s (the delivery to this watcher stalled), the watcher itself attentive.
+  for (int i = 0; i < 100; ++i) {
+    t += 10ms;
+    w.begin(t);
+    w.watch({"detector", "identifier"}, t, false, ev);
+  }
+  EXPECT_TRUE(ev.empty());
+  // Beyond the limit it counts: both lost.
+  for (int i = 0; i < 60; ++i) {
+    t += 10ms;
+    w.begin(t);
+    w.watch({"detector", "identifier"}, t, false, ev);
+  }
+  EXPECT_EQ(ev.size(), 2u);
+}
+
 TEST(PeerWatch, LossRecoveryAndRestart) {
   Procs procs;
   dds::PeerWatch w("here", 50ms, procs.gone());
@@ -256,10 +293,11 @@ TEST(PeerWatch, SilenceCountsOnlyWhileTheWatcherWasAttentive) {
   w.begin(t);
   w.watch({"identifier"}, t, true, ev);
   EXPECT_TRUE(ev.empty());
-  // Attentive from then on: 60 ms without a heartbeat is a loss.
+  // Attentive from then on, the plant heard every 10 ms: 60 ms without a heartbeat is a loss.
   for (int i = 0; i < 6; ++i) {
     t += 10ms;
     w.begin(t);
+    ASSERT_EQ(w.beat(beat("controller", 9), dds::ParticipantId{5}, t), "");
     w.watch({"identifier"}, t, false, ev);
   }
   ASSERT_EQ(ev.size(), 1u);
