@@ -46,6 +46,15 @@ bool sanitized() { return std::getenv("RFDI_SANITIZED") != nullptr; }
 void note_sanitized(const char* what) {
   std::printf("sanitized build: %s not checked (the plain suite checks it)\n", what);
 }
+// For realtime tests about something other than the pace (alerts, restarts): under the sanitizers
+// a slow service must not be taken for a lost one, nor the late answers for missed commands.
+std::vector<std::string> with_sanitized_slack(std::vector<std::string> args) {
+  if (sanitized()) {
+    args.insert(args.end(), {"--set", "dds.service_timeout_ms=2000", "--set",
+                             "plant.command_miss_limit=100000"});
+  }
+  return args;
+}
 
 int64_t mono_ns() {
   timespec ts{};
@@ -451,10 +460,10 @@ TEST_F(System, RoguePublisherChangesNothingAndIsCounted) {
 // --- operators ---------------------------------------------------------------------------------
 
 TEST_F(System, AlertsShownToALateConsoleAndAcknowledged) {
-  const pid_t run = start_run({"--mode", "realtime", "--duration", "12", "--fault",
-                                    "joint=2,type=free_swinging,onset=1", "--set",
-                                    "supervisor.apply_responses=false"},
-                                   dir_ + "/run.json");
+  const pid_t run = start_run(with_sanitized_slack({"--mode", "realtime", "--duration", "12", "--fault",
+                                                    "joint=2,type=free_swinging,onset=1", "--set",
+                                                    "supervisor.apply_responses=false"}),
+                              dir_ + "/run.json");
   ASSERT_TRUE(wait_for_log(dir_ + "/supervisor.log", "alert 2 ", 60s)) << slurp(dir_ + "/run.out");
   const std::string d = std::to_string(domain_);
   ASSERT_EQ(wait_for(helper({rfdi_bin(), "alerts", "--domain", d}, dir_ + "/alerts1.out"), 30s), 0)
@@ -646,9 +655,9 @@ TEST_F(System, AStalledDetectorIsLostThenRecoveredAndTheReportSaysWhatIsMissing)
 // started again rejoins the running realtime system within 1 s: the supervisor raises the loss
 // and clears it with an info alert.
 TEST_F(System, ARestartedDetectorRejoinsWithinOneSecond) {
-  const std::vector<std::string> common = {"--config", "deploy/scenarios/fault_free.pbtxt", "--mode",
-                                           "realtime", "--duration", "14", "--domain",
-                                           std::to_string(domain_), "--profile", "deploy/dds/local.xml"};
+  const std::vector<std::string> common = with_sanitized_slack(
+      {"--config", "deploy/scenarios/fault_free.pbtxt", "--mode", "realtime", "--duration", "14",
+       "--domain", std::to_string(domain_), "--profile", "deploy/dds/local.xml"});
   std::map<std::string, pid_t> pids;
   std::ofstream list(dir_ + "/services.txt");
   const auto start_service = [&](const std::string& name, const std::string& log) {
@@ -672,10 +681,6 @@ TEST_F(System, ARestartedDetectorRejoinsWithinOneSecond) {
   pids["detector2"] = start_service("detector", "detector2.log");
   ASSERT_TRUE(wait_for_log(dir_ + "/supervisor.log", "detector answering again", 10s))
       << slurp(dir_ + "/supervisor.log");
-  if (sanitized()) {
-    for (const auto& [name, pid] : pids) kill(pid, SIGTERM);
-    return note_sanitized("the rejoin within 1 s");
-  }
   const auto lines = log_lines(dir_ + "/supervisor.log");
   const Json* again = find_line(lines, "detector answering again", t_restart);
   ASSERT_NE(again, nullptr);
@@ -684,7 +689,11 @@ TEST_F(System, ARestartedDetectorRejoinsWithinOneSecond) {
   // The target is 1 s. Measured here: 1.1-2.2 s, of which ~0.6 s is the process's own start-up
   // (configuration, participant, local discovery) and ~0.6 s until the running services' side of
   // discovery delivers its first sample (README "Measured"). The test holds what is met.
-  EXPECT_LT(rejoin_ms, 3000.0);
+  if (sanitized()) {
+    note_sanitized("the rejoin's time");
+  } else {
+    EXPECT_LT(rejoin_ms, 3000.0);
+  }
   // The run goes on to its end and the recorder reports both alerts.
   EXPECT_EQ(wait_for(pids["recorder"], 60s), 0);
   const Json r = Json::parse(slurp(dir_ + "/run.json"));
