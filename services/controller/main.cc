@@ -151,7 +151,8 @@ class ControllerService : public Service {
     if (last >= 0 && last < p_.steps - 1) {
       const bool check_pids = now - last_pid_check_ >= std::chrono::milliseconds(5);
       if (check_pids) last_pid_check_ = now;
-      peers_.watch().watch({dds::service::kSupervisor}, now, check_pids, events);
+      static const std::vector<std::string> kWatched = {dds::service::kSupervisor};
+      peers_.watch().watch(kWatched, now, check_pids, events);
     }
     for (const auto& e : events) {
       if (e.name != dds::service::kSupervisor) continue;

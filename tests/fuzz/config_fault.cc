@@ -7,12 +7,5 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  rfdi::ConfigBuilder b = rfdi::fuzz::defaults();
-  try {
-    for (const std::string& line : rfdi::fuzz::lines(data, size, 8)) b.add_fault(line);
-  } catch (const rfdi::ConfigError&) {
-    return 0;
-  }
-  rfdi::fuzz::build(b);
-  return 0;
+  return rfdi::fuzz::flags_input(data, size, [](rfdi::ConfigBuilder& b, const std::string& line) { b.add_fault(line); });
 }

@@ -58,4 +58,18 @@ inline void build(const ConfigBuilder& b) {
   }
 }
 
+// One harness of a command-line flag: each line of the input given to `add` (one flag's value,
+// at most 8), then build(). A ConfigError from a flag ends the input, as it ends `rfdi`.
+template <typename Add>
+int flags_input(const uint8_t* data, size_t size, Add&& add) {
+  ConfigBuilder b = defaults();
+  try {
+    for (const std::string& line : lines(data, size, 8)) add(b, line);
+  } catch (const ConfigError&) {
+    return 0;
+  }
+  build(b);
+  return 0;
+}
+
 }  // namespace rfdi::fuzz
