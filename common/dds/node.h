@@ -109,6 +109,11 @@ class Node {
     auto it = topics_.find(name);
     if (it != topics_.end()) return it->second;
     fdds::TypeSupport type(new PubSub());
+    // XTypes TypeInformation as Fast DDS 2.9 writes it is not what XTypes 1.3 readers parse:
+    // Cyclone DDS 0.10 rejects every endpoint that announces it ("pid 75 (TYPE_INFORMATION)
+    // invalid"). The legacy type object (PID_TYPE_OBJECT_V1), which Fast DDS's own tools read and
+    // other vendors ignore, is still announced. README "Watching rfdi with DDS tools".
+    type->auto_fill_type_information(false);
     if (type.register_type(participant_) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
       throw DdsError("cannot register type " + type.get_type_name());
     }

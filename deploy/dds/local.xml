@@ -18,10 +18,14 @@
         <port_queue_capacity>4096</port_queue_capacity>
         <healthy_check_timeout_ms>100</healthy_check_timeout_ms>
       </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>rfdi_udp</transport_id>
+        <type>UDPv4</type>
+      </transport_descriptor>
     </transport_descriptors>
     <participant profile_name="rfdi_participant" is_default_profile="true">
       <rtps>
-        <userTransports><transport_id>rfdi_shm</transport_id></userTransports>
+        <userTransports><transport_id>rfdi_shm</transport_id><transport_id>rfdi_udp</transport_id></userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
           <discovery_config>
