@@ -107,9 +107,35 @@ if(RFDI_SANITIZE)
 endif()
 
 # --- DDS helpers (participant, translators, heartbeats) and the services' shared shell ----------
-add_library(rfdi_dds common/dds/node.cc common/dds/translate.cc common/dds/health.cc common/dds/outbox.cc
-            common/dds/peer_watch.cc)
+# The default Fast DDS profile, compiled in: the same whether rfdi runs from this tree or installed.
+set(PROFILE_CC ${CMAKE_BINARY_DIR}/common/dds/default_profile.cc)
+add_custom_command(
+  OUTPUT ${PROFILE_CC}
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_SOURCE_DIR}/deploy/dds/local.xml -DOUT=${PROFILE_CC}
+          -DNAME=kDefaultProfileXml -P ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+  DEPENDS ${CMAKE_SOURCE_DIR}/deploy/dds/local.xml ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake)
+add_library(rfdi_dds ${PROFILE_CC} common/dds/node.cc common/dds/translate.cc common/dds/health.cc common/dds/outbox.cc
+            common/dds/peer_watch.cc common/dds/security.cc)
 target_link_libraries(rfdi_dds PUBLIC rfdi_msgs rfdi_supervise rfdi_control)
+
+# --- recordings (common/record/): the MCAP format alone (no DDS), and rfdi's channels on it ------
+add_library(rfdi_mcap common/record/mcap.cc common/record/mcap_writer.cc common/record/mcap_reader.cc)
+# Every recording carries the IDL as its schemas, and the version and commit that wrote it.
+set(IDL_TEXT_CC ${CMAKE_BINARY_DIR}/common/record/idl_text.cc)
+add_custom_command(
+  OUTPUT ${IDL_TEXT_CC}
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_SOURCE_DIR}/idl/rfdi.idl -DOUT=${IDL_TEXT_CC}
+          -DNAME=kRfdiIdl -P ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+  DEPENDS ${CMAKE_SOURCE_DIR}/idl/rfdi.idl ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake)
+set(VERSION_CC ${CMAKE_BINARY_DIR}/common/record/version_info.cc)
+add_custom_target(rfdi_version_info
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${VERSION_CC} -DVERSION=${PROJECT_VERSION}
+          -P ${CMAKE_SOURCE_DIR}/cmake/version_info.cmake
+  BYPRODUCTS ${VERSION_CC})
+add_library(rfdi_recording common/record/recording.cc common/record/sim_recording.cc
+            ${IDL_TEXT_CC} ${VERSION_CC})
+add_dependencies(rfdi_recording rfdi_version_info)
+target_link_libraries(rfdi_recording PUBLIC rfdi_mcap rfdi_dds rfdi_sim rfdi_config)
 
 add_library(rfdi_service services/common/service.cc services/common/log.cc)
 target_link_libraries(rfdi_service PUBLIC rfdi_config rfdi_dds spdlog::spdlog CLI11::CLI11
@@ -127,13 +153,15 @@ rfdi_service_exe(controller SOURCES services/controller/main.cc LIBS rfdi_sim)
 rfdi_service_exe(detector SOURCES services/detector/main.cc LIBS rfdi_sim)
 rfdi_service_exe(identifier SOURCES services/identifier/main.cc LIBS rfdi_sim)
 rfdi_service_exe(supervisor SOURCES services/supervisor/main.cc LIBS rfdi_sim)
-rfdi_service_exe(recorder SOURCES services/recorder/main.cc LIBS rfdi_sim rfdi_report)
+rfdi_service_exe(recorder SOURCES services/recorder/main.cc LIBS rfdi_sim rfdi_report rfdi_recording)
 
 # --- executables --------------------------------------------------------------------------------
 add_library(rfdi_shm services/rfdi/shm.cc)
 add_executable(rfdi services/rfdi/main.cc services/rfdi/summary.cc services/rfdi/run.cc
-               services/rfdi/console.cc services/rfdi/sweep.cc)
-target_link_libraries(rfdi PRIVATE rfdi_service rfdi_shm rfdi_sim rfdi_report rfdi_sweep)
+               services/rfdi/console.cc services/rfdi/inspect.cc services/rfdi/sweep.cc
+               services/rfdi/recording.cc)
+target_link_libraries(rfdi PRIVATE rfdi_service rfdi_shm rfdi_sim rfdi_report rfdi_sweep
+                      rfdi_recording)
 set_source_files_properties(services/rfdi/sweep.cc PROPERTIES
                             COMPILE_DEFINITIONS RFDI_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # rfdi run starts the services: build them with it.

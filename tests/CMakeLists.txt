@@ -17,6 +17,8 @@ rfdi_test(core_test SOURCES unit/classifier_test.cc unit/config_test.cc unit/eva
 rfdi_test(no_alloc_test SOURCES unit/no_alloc_test.cc LIBS rfdi_config rfdi_sim)
 rfdi_test(plant_test SOURCES unit/plant_test.cc LIBS rfdi_config rfdi_sim)
 rfdi_test(translate_test SOURCES unit/translate_test.cc LIBS rfdi_dds)
+rfdi_test(mcap_test SOURCES unit/mcap_test.cc LIBS rfdi_mcap)
+rfdi_test(sim_recording_test SOURCES unit/sim_recording_test.cc LIBS rfdi_recording rfdi_config)
 rfdi_test(rules_test SOURCES unit/rules_test.cc LIBS rfdi_dds rfdi_config rfdi_sim)
 rfdi_test(node_test SOURCES unit/node_test.cc LIBS rfdi_dds)
 rfdi_test(scenario_test SOURCES scenario/scenario_test.cc LIBS rfdi_config rfdi_sim rfdi_report)
@@ -31,6 +33,37 @@ add_executable(system_test system/system_test.cc)
 target_link_libraries(system_test PRIVATE rfdi_shm nlohmann_json::nlohmann_json GTest::gtest_main)
 add_dependencies(system_test rfdi rfdi_rogue)
 gtest_discover_tests(system_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "system_test."
+                     PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
+                     TIMEOUT 600 DISCOVERY_TIMEOUT 60)
+# Recordings (--record) read by an independent reader: the TypeScript MCAP library and OMG IDL
+# decoder of tests/mcap-reader/, installed by npm ci into mcap-reader/ of the build tree (the
+# fixture mcap_reader; node_modules never in the source tree).
+add_test(NAME mcap_reader.install
+         COMMAND ${CMAKE_SOURCE_DIR}/tests/mcap-reader/install.sh ${CMAKE_BINARY_DIR}/mcap-reader)
+set_tests_properties(mcap_reader.install PROPERTIES FIXTURES_SETUP mcap_reader TIMEOUT 600)
+add_executable(recording_test system/recording_test.cc)
+target_link_libraries(recording_test PRIVATE rfdi_shm rfdi_mcap nlohmann_json::nlohmann_json
+                      GTest::gtest_main)
+add_dependencies(recording_test rfdi)
+gtest_discover_tests(recording_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "recording_test."
+                     PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
+                     FIXTURES_REQUIRED mcap_reader TIMEOUT 600 DISCOVERY_TIMEOUT 60)
+# DDS Security (deploy/security/): secured runs, and participants without credentials or rights.
+add_executable(rfdi_intruder system/intruder.cc)
+target_link_libraries(rfdi_intruder PRIVATE rfdi_dds)
+add_executable(security_test system/security_test.cc)
+target_link_libraries(security_test PRIVATE rfdi_shm nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(security_test rfdi rfdi_intruder)
+gtest_discover_tests(security_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "security_test."
+                     PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
+                     TIMEOUT 600 DISCOVERY_TIMEOUT 60)
+# Outside readers and writers against the running system: the Cyclone DDS program of
+# tests/outside/ and tshark (system/outside_test.cc), one test at a time like system_test.
+add_subdirectory(outside)
+add_executable(outside_test system/outside_test.cc)
+target_link_libraries(outside_test PRIVATE rfdi_shm nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(outside_test rfdi rfdi_cyclone)
+gtest_discover_tests(outside_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "outside_test."
                      PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
                      TIMEOUT 600 DISCOVERY_TIMEOUT 60)
 

@@ -522,6 +522,7 @@ SystemParams ConfigBuilder::build() const {
   s.command_miss_limit = c.plant().command_miss_limit();
   s.dds_domain = c.dds().domain();
   s.dds_profile_file = c.dds().profile_file();
+  s.dds_security_dir = c.dds().security_dir();
   s.heartbeat_period_s = c.dds().heartbeat_period_ms() * 1e-3;
   s.service_timeout_s = c.dds().service_timeout_ms() * 1e-3;
   if (const std::string unset = unset_params(s); !unset.empty()) {

@@ -63,6 +63,7 @@ struct SystemParams {
   int command_miss_limit = -1;  // realtime: consecutive missed commands before the plant brakes
   int dds_domain = -1;
   std::string dds_profile_file;
+  std::string dds_security_dir;  // "" = no DDS Security
   double heartbeat_period_s = NAN;
   double service_timeout_s = NAN;
 };

@@ -1,9 +1,11 @@
 #include "common/dds/health.h"
 
 #include <signal.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
 
 #include "common/dds/names.h"
 #include "common/dds/translate.h"
@@ -11,6 +13,16 @@
 
 namespace rfdi::dds {
 namespace {
+
+// Resident set size from /proc/self/statm (pages), in kB; 0 if it cannot be read.
+uint64_t resident_kb() {
+  FILE* f = std::fopen("/proc/self/statm", "r");
+  if (f == nullptr) return 0;
+  unsigned long long size = 0, resident = 0;
+  const int n = std::fscanf(f, "%llu %llu", &size, &resident);
+  std::fclose(f);
+  return n == 2 ? resident * static_cast<uint64_t>(sysconf(_SC_PAGESIZE)) / 1024 : 0;
+}
 
 std::string host_name() {
   char buf[64] = {};
@@ -43,6 +55,17 @@ HealthWriter::HealthWriter(Node& node, const std::string& name, double period_s)
 void HealthWriter::tick(Clock::time_point now, bool force) {
   if (!force && now - last_ < period_) return;
   last_ = now;
+  // What `rfdi top` shows of the process itself (getrusage: two system calls a period).
+  rusage ru{};
+  if (getrusage(RUSAGE_SELF, &ru) == 0) {
+    beat_.cpu_s(static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+                1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec));
+  }
+  if (now - rss_read_ >= std::chrono::seconds(1)) {  // a file read: once a second is enough
+    rss_read_ = now;
+    beat_.rss_kb(resident_kb());
+  }
+  beat_.undecodable(undecodable_samples().load());
   if (outbox_ == nullptr) {
     writer_->write(&beat_);
   } else {

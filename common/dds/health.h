@@ -35,6 +35,7 @@ class HealthWriter {
   msg::Heartbeat beat_;
   std::chrono::nanoseconds period_;
   Clock::time_point last_{};
+  Clock::time_point rss_read_{};
 };
 
 // Watches the heartbeats of other services: rfdi/health read into a PeerWatch (peer_watch.h).

@@ -24,7 +24,8 @@ inline constexpr const char* kAck = "rfdi/operator/ack";
 inline constexpr const char* kHealth = "rfdi/health";
 }  // namespace topic
 
-// Profile names (a missing profile falls back to the built-in QoS of the same meaning).
+// Profile names: every profile file rfdi loads defines them (deploy/dds/local.xml, compiled in as
+// the default, and udp.xml); a file without one is an error naming the profile.
 namespace profile {
 inline constexpr const char* kParticipant = "rfdi_participant";
 inline constexpr const char* kStreamWriter = "stream_writer";

@@ -4,34 +4,82 @@
 
 #include "common/dds/names.h"
 
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <mutex>
+#include <set>
+
+namespace rfdi {
+extern const char* const kDefaultProfileXml;  // generated from deploy/dds/local.xml
+}  // namespace rfdi
+
 namespace rfdi::dds {
 
 using eprosima::fastrtps::types::ReturnCode_t;
 
+namespace {
+
+// The file a Node made with `profile_file` loads: that one, else FASTRTPS_DEFAULT_PROFILES_FILE
+// (which Fast DDS has loaded itself; loading it again is a no-op), else "" for the built-in one.
+std::string profile_path(const std::string& profile_file) {
+  if (!profile_file.empty()) return profile_file;
+  const char* env = std::getenv("FASTRTPS_DEFAULT_PROFILES_FILE");
+  return env != nullptr && *env != '\0' ? env : "";
+}
+
+// Loads the profiles once per process for each source; Fast DDS refuses a second definition of a
+// profile name, so two different sources in one process are an error (named by the caller).
+void load_profiles(const std::string& path) {
+  static std::mutex mu;
+  static std::set<std::string> loaded;
+  std::lock_guard<std::mutex> lock(mu);
+  if (loaded.count(path) != 0) return;
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  if (path.empty()) {
+    const std::string xml = kDefaultProfileXml;
+    if (factory->load_XML_profiles_string(xml.c_str(), xml.size()) != ReturnCode_t::RETCODE_OK) {
+      throw DdsError("the built-in default profile (deploy/dds/local.xml) did not load");
+    }
+  } else {
+    if (access(path.c_str(), R_OK) != 0) {
+      throw DdsError(path + ": cannot read the Fast DDS profile file (" + std::strerror(errno) + ")");
+    }
+    if (factory->load_XML_profiles_file(path) != ReturnCode_t::RETCODE_OK) {
+      throw DdsError(path + ": not a Fast DDS XML profile file, or one whose profiles another "
+                     "source in this process already defined");
+    }
+  }
+  loaded.insert(path);
+}
+
+}  // namespace
+
+std::string Node::profile_source(const std::string& profile_file) {
+  const std::string path = profile_path(profile_file);
+  return path.empty() ? "the built-in default profile (deploy/dds/local.xml)" : path;
+}
+
 Node::Node(const std::string& name, int domain, const std::string& profile_file,
-           Dispatch dispatch)
-    : dispatch_(dispatch) {
+           Dispatch dispatch, const Security& security)
+    : dispatch_(dispatch), security_(security) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantFactoryQos fqos;
   factory->get_qos(fqos);
   fqos.entity_factory().autoenable_created_entities = false;
   factory->set_qos(fqos);
-  if (!profile_file.empty()) {
-    if (factory->load_XML_profiles_file(profile_file) != ReturnCode_t::RETCODE_OK) {
-      throw DdsError(profile_file + ": cannot load the Fast DDS XML profiles");
-    }
-    have_profiles_ = true;
-  }
+  const std::string path = profile_path(profile_file);
+  load_profiles(path);
   fdds::DomainParticipantQos qos;
-  if (have_profiles_) {
-    if (factory->get_participant_qos_from_profile(profile::kParticipant, qos) !=
-        ReturnCode_t::RETCODE_OK) {
-      throw DdsError(profile_file + ": no participant profile '" + profile::kParticipant + "'");
-    }
-  } else {
-    qos = factory->get_default_participant_qos();
+  if (factory->get_participant_qos_from_profile(profile::kParticipant, qos) !=
+      ReturnCode_t::RETCODE_OK) {
+    throw DdsError(profile_source(profile_file) + ": no participant profile '" +
+                   profile::kParticipant + "'");
   }
   qos.name(name);
+  if (security.on()) apply_security(security, qos);
   participant_ = factory->create_participant(domain, qos);
   if (participant_ == nullptr) {
     throw DdsError("cannot create a DDS participant on domain " + std::to_string(domain));
@@ -61,52 +109,28 @@ fdds::Topic* Node::create_topic(const std::string& name, const std::string& type
   return t;
 }
 
-namespace {
-
-enum class Kind { kStream, kEvent, kHealth };
-
-Kind kind_of(const std::string& profile) {
-  if (profile == profile::kHealthWriter || profile == profile::kHealthReader) return Kind::kHealth;
-  if (profile == profile::kEventWriter || profile == profile::kEventReader) return Kind::kEvent;
-  return Kind::kStream;
-}
-
-// The built-in QoS when no profile file is given: the meaning of deploy/dds/local.xml's profiles
-// (events reliable and transient-local, one sample per instance; heartbeats best-effort, one
-// per instance; streams reliable, 1 s of history).
-template <typename Qos>
-Qos builtin_qos(Qos qos, Kind kind) {
-  const bool event = kind == Kind::kEvent;
-  qos.reliability().kind =
-      kind == Kind::kHealth ? fdds::BEST_EFFORT_RELIABILITY_QOS : fdds::RELIABLE_RELIABILITY_QOS;
-  qos.durability().kind = event ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
-  qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-  qos.history().depth = kind == Kind::kStream ? 1000 : 1;
-  qos.data_sharing().off();
-  if (kind != Kind::kStream) {
-    qos.resource_limits().max_instances = 100000;
-    qos.resource_limits().max_samples = 100000;
-    qos.resource_limits().max_samples_per_instance = 1;
-  }
-  return qos;
-}
-
-}  // namespace
-
 fdds::DataWriter* Node::create_writer(fdds::Topic* topic, const std::string& profile) {
   fdds::DataWriter* w =
-      have_profiles_ ? publisher_->create_datawriter_with_profile(topic, profile)
-                     : publisher_->create_datawriter(topic, builtin_qos(fdds::DATAWRITER_QOS_DEFAULT, kind_of(profile)));
+      publisher_->create_datawriter_with_profile(topic, profile);
   if (w == nullptr) {
     throw DdsError("cannot create a writer on " + topic->get_name() + " with profile '" + profile + "'");
   }
+  writers_.push_back(w);
   return w;
 }
 
-fdds::DataReader* Node::create_reader(fdds::Topic* topic, const std::string& profile) {
-  fdds::DataReader* r =
-      have_profiles_ ? subscriber_->create_datareader_with_profile(topic, profile)
-                     : subscriber_->create_datareader(topic, builtin_qos(fdds::DATAREADER_QOS_DEFAULT, kind_of(profile)));
+fdds::DataReader* Node::create_reader(fdds::Topic* topic, const std::string& profile,
+                                     bool best_effort) {
+  fdds::DataReader* r = nullptr;
+  if (!best_effort) {
+    r = subscriber_->create_datareader_with_profile(topic, profile);
+  } else {
+    fdds::DataReaderQos qos;
+    if (subscriber_->get_datareader_qos_from_profile(profile, qos) == ReturnCode_t::RETCODE_OK) {
+      qos.reliability().kind = fdds::BEST_EFFORT_RELIABILITY_QOS;
+      r = subscriber_->create_datareader(topic, qos);
+    }
+  }
   if (r == nullptr) {
     throw DdsError("cannot create a reader on " + topic->get_name() + " with profile '" + profile + "'");
   }
@@ -119,8 +143,30 @@ fdds::DataReader* Node::create_reader(fdds::Topic* topic, const std::string& pro
 }
 
 void Node::enable() {
+  const std::string as =
+      security_.on() ? " as identity '" + security_.identity + "' of " + security_.dir : "";
   if (participant_->enable() != ReturnCode_t::RETCODE_OK) {
-    throw DdsError("cannot enable the DDS participant");
+    throw DdsError("cannot enable the DDS participant" + as +
+                   (security_.on() ? " (its certificate, permissions or the governance do not "
+                                     "verify against the directory's CAs, or have expired)"
+                                   : ""));
+  }
+  // Fast DDS enables the participant's endpoints with it and says nothing of one that failed:
+  // under access control, an endpoint the permissions do not grant stays disabled and would
+  // neither send nor receive.
+  std::string refused;
+  for (auto* w : writers_) {
+    if (!w->is_enabled()) refused += (refused.empty() ? "" : ", ") + ("write " + w->get_topic()->get_name());
+  }
+  for (auto* r : readers_) {
+    if (!r->is_enabled()) {
+      refused += (refused.empty() ? "" : ", ") + ("read " + r->get_topicdescription()->get_name());
+    }
+  }
+  if (!refused.empty()) {
+    if (!security_.on()) throw DdsError("cannot " + refused);
+    throw DdsError("not permitted: " + refused + " (identity '" + security_.identity + "' of " +
+                   security_.dir + ": its permissions do not grant it)");
   }
 }
 

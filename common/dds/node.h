@@ -28,6 +28,7 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include "common/dds/peer_watch.h"
+#include "common/dds/security.h"
 
 namespace rfdi::dds {
 
@@ -56,13 +57,17 @@ struct Dispatch {
 
 class Node {
  public:
-  // Creates the participant for `domain` with the participant profile of `profile_file` ("" =
-  // Fast DDS defaults, or whatever FASTRTPS_DEFAULT_PROFILES_FILE names), disabled: create every
+  // Creates the participant for `domain` with the profiles of `profile_file` ("" = the file
+  // FASTRTPS_DEFAULT_PROFILES_FILE names if set, else rfdi's default profile, deploy/dds/local.xml
+  // as compiled in: see profile_source()), disabled: create every
   // topic, writer and reader, then enable(). Fast DDS 2.9's type-object registry is not safe
   // against its discovery thread building remote types while this thread registers ours, so no
   // discovery runs until every type is registered. `name` becomes the participant name.
+  // With `security` on, the participant authenticates as security.identity and is bound by its
+  // permissions (common/dds/security.h); a credentials file missing or unreadable throws
+  // SecurityError before anything is created.
   Node(const std::string& name, int domain, const std::string& profile_file,
-       Dispatch dispatch = Dispatch::wait_set());
+       Dispatch dispatch = Dispatch::wait_set(), const Security& security = {});
   ~Node();
   Node(const Node&) = delete;
   Node& operator=(const Node&) = delete;
@@ -77,8 +82,19 @@ class Node {
   fdds::DataReader* reader(const std::string& topic, const std::string& profile) {
     return create_reader(register_topic<PubSub>(topic), profile);
   }
+  // A reader with `profile`'s QoS made best-effort: for tools that watch a stream (rfdi echo)
+  // without holding its writer back.
+  template <typename PubSub>
+  fdds::DataReader* watching_reader(const std::string& topic, const std::string& profile) {
+    return create_reader(register_topic<PubSub>(topic), profile, true);
+  }
+  // The participant, for tools that listen to discovery (rfdi topics): set a listener before
+  // enable() to see every participant and endpoint.
+  [[nodiscard]] fdds::DomainParticipant* participant() { return participant_; }
 
   // Starts discovery and communication. Create no more entities after this.
+  // Throws DdsError if a writer or reader did not come up with it: with security, the one
+  // the identity's permissions do not allow (Fast DDS leaves it disabled), named.
   void enable();
 
   // The service loop, until stop(): `once` takes what the readers hold, does the work, and
@@ -99,6 +115,10 @@ class Node {
   // Thread-safe; wakes wait() and ends run().
   void stop();
   [[nodiscard]] bool stopped() const { return stop_.load(); }
+
+  // Where the profiles of a Node made with `profile_file` come from, as said to users: the file,
+  // or "the built-in default profile".
+  [[nodiscard]] static std::string profile_source(const std::string& profile_file);
 
   [[nodiscard]] static int matched(fdds::DataWriter* w);
   [[nodiscard]] static int matched(fdds::DataReader* r);
@@ -133,18 +153,20 @@ class Node {
 
   fdds::Topic* create_topic(const std::string& name, const std::string& type);
   fdds::DataWriter* create_writer(fdds::Topic* topic, const std::string& profile);
-  fdds::DataReader* create_reader(fdds::Topic* topic, const std::string& profile);
+  fdds::DataReader* create_reader(fdds::Topic* topic, const std::string& profile,
+                                  bool best_effort = false);
 
   fdds::DomainParticipant* participant_ = nullptr;
   fdds::Publisher* publisher_ = nullptr;
   fdds::Subscriber* subscriber_ = nullptr;
   std::map<std::string, fdds::Topic*> topics_;
   std::vector<fdds::DataReader*> readers_;  // with Dispatch::kWaitSet, attached to the wait set
+  std::vector<fdds::DataWriter*> writers_;
+  Security security_;
   fdds::WaitSet waitset_;
   fdds::GuardCondition guard_;
   std::atomic<bool> stop_{false};
   Dispatch dispatch_;
-  bool have_profiles_ = false;
   // kReceiveThread: the loop's work, who runs it, and when it must next run (steady-clock ns).
   Kick kick_{*this};
   const std::function<std::chrono::nanoseconds()>* once_ = nullptr;

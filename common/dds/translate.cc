@@ -841,7 +841,7 @@ std::string check(const msg::Heartbeat& m, const WireBounds& b) {
                                             " is not a finite duration >= 0";
   };
   return first(period(m.period_p50_us(), "period_p50_us"), period(m.period_p99_us(), "period_p99_us"),
-               period(m.period_max_us(), "period_max_us"));
+               period(m.period_max_us(), "period_max_us"), period(m.cpu_s(), "cpu_s"));
 }
 
 // --- transitional ----------------------------------------------------------------------------

@@ -22,6 +22,11 @@ namespace rfdi {
 // device such as /dev/null may take both). Either path may be "" (not written). Checks what it can
 // before a run starts; writing can still fail later (a full disk), and says so then.
 [[nodiscard]] std::string check_output_paths(const std::string& report, const std::string& trace);
+// The same with the recording (--record, "recording"): any two of the three the same file is
+// refused likewise. A recording is written in place, not through a temporary file
+// (common/record/mcap_writer.h), but needs the same: a file it may create or replace.
+[[nodiscard]] std::string check_output_paths(const std::string& report, const std::string& trace,
+                                             const std::string& recording);
 
 // One output being written. The destructor of an output not committed removes its temporary file
 // (a run that failed leaves no half-written file); what went through a device or fifo stays.

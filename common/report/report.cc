@@ -246,16 +246,28 @@ std::string identity(const std::string& path, bool* char_device) {
 }  // namespace
 
 std::string check_output_paths(const std::string& report, const std::string& trace) {
-  for (const auto& [what, path] : {std::pair{"report", report}, std::pair{"trace", trace}}) {
+  return check_output_paths(report, trace, "");
+}
+
+std::string check_output_paths(const std::string& report, const std::string& trace,
+                               const std::string& recording) {
+  const std::pair<const char*, std::string> outputs[] = {
+      {"report", report}, {"trace", trace}, {"recording", recording}};
+  for (const auto& [what, path] : outputs) {
     if (path.empty()) continue;
     const std::string why = output_problem(path);
     if (!why.empty()) return std::string(what) + " " + path + ": " + why;
   }
-  if (!report.empty() && !trace.empty()) {
-    bool dev = false, dev2 = false;
-    if (identity(report, &dev) == identity(trace, &dev2) && !(dev && dev2)) {
-      return "report " + report + " and trace " + trace + " are the same file: one would " +
-             "replace the other";
+  for (size_t i = 0; i < 3; ++i) {
+    for (size_t j = i + 1; j < 3; ++j) {
+      const auto& [a, pa] = outputs[i];
+      const auto& [b, pb] = outputs[j];
+      if (pa.empty() || pb.empty()) continue;
+      bool dev = false, dev2 = false;
+      if (identity(pa, &dev) == identity(pb, &dev2) && !(dev && dev2)) {
+        return std::string(a) + " " + pa + " and " + b + " " + pb + " are the same file: one " +
+               "would replace the other";
+      }
     }
   }
   return "";

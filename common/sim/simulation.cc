@@ -51,7 +51,7 @@ bool Simulation::step_impl(const std::function<void(const StepView&)>* on_step) 
   eval_.add(s, plant_->truth(), controller_->reference(), det, sig, supervisor_->responses(),
             controller_->accommodation());
   if (on_step != nullptr) {
-    (*on_step)(StepView{s, plant_->truth(), cmd, det, sig, *supervisor_});
+    (*on_step)(StepView{s, plant_->truth(), cmd, det, sig, *supervisor_, sup});
   }
   plant_->step(cmd);
   ++k_;

@@ -26,6 +26,7 @@ struct StepView {
   const DetectorResult& detection;
   const Signature& signature;
   const Supervisor& supervisor;
+  const SupervisorStep& supervised;  // what the supervisor's step produced (its new events)
 };
 
 class Simulation {

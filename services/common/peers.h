@@ -54,6 +54,11 @@ inline dds::Dispatch estimator_dispatch(const SystemParams& p) {
                               : dds::Dispatch::receive_thread();
 }
 
+// The DDS Security of a service: its own identity (its name) in dds.security_dir, if set.
+inline dds::Security security_of(const SystemParams& p, const char* service) {
+  return {p.dds_security_dir, service};
+}
+
 // What a sample of this run may hold (joints, steps), for the translators.
 inline dds::WireBounds wire_bounds(const SystemParams& p) {
   return {static_cast<int>(p.plant.q0.size()), p.steps};

@@ -12,10 +12,6 @@
 #include "common/dds/node.h"
 #include "services/common/log.h"
 
-#ifndef RFDI_SOURCE_DIR
-#define RFDI_SOURCE_DIR "."
-#endif
-
 namespace rfdi {
 
 void add_config_flags(CLI::App& app, ConfigFlags& f, bool dds) {
@@ -35,15 +31,13 @@ void add_config_flags(CLI::App& app, ConfigFlags& f, bool dds) {
     app.add_option("--domain", f.domain, "DDS domain id (0-232; overrides dds.domain)")
         ->check(CLI::Range(0, 232));
     app.add_option("--profile", f.profile,
-                   "Fast DDS XML profile file (overrides dds.profile_file), e.g. deploy/dds/local.xml")
+                   "Fast DDS XML profile file (overrides dds.profile_file; default: the built-in deploy/dds/local.xml)")
         ->check(CLI::ExistingFile);
     app.add_option("--mode", f.mode, "lockstep or realtime (overrides run.mode)");
+    app.add_option("--secure", f.security_dir,
+                   "DDS Security credentials directory (overrides dds.security_dir; "
+                   "deploy/security/make-credentials.sh makes one)");
   }
-}
-
-std::string default_profile() {
-  const std::string local = std::string(RFDI_SOURCE_DIR) + "/deploy/dds/local.xml";
-  return access(local.c_str(), R_OK) == 0 ? local : std::string();
 }
 
 namespace {
@@ -73,11 +67,21 @@ SystemParams load_config(const ConfigFlags& f, config::Config* merged) {
   if (f.domain >= 0) b.set("dds.domain=" + std::to_string(f.domain), "--domain");
   if (!f.profile.empty()) b.set("dds.profile_file=" + f.profile, "--profile");
   if (!f.mode.empty()) b.set("run.mode=" + f.mode, "--mode");
+  if (!f.security_dir.empty()) b.set("dds.security_dir=" + f.security_dir, "--secure");
   for (const auto& x : f.faults) b.add_fault(x);
   SystemParams p = b.build();
   if (merged != nullptr) *merged = b.config();
   return p;
 }
+
+namespace {
+config::Config& loaded_config() {
+  static config::Config c;
+  return c;
+}
+}  // namespace
+
+const config::Config& service_config() { return loaded_config(); }
 
 int service_main(int argc, char** argv, const std::string& name,
                  const std::function<void(CLI::App&)>& extra, const ServiceFactory& make) {
@@ -97,7 +101,7 @@ int service_main(int argc, char** argv, const std::string& name,
   }
   SystemParams p;
   try {
-    p = load_config(flags);
+    p = load_config(flags, &loaded_config());
   } catch (const ConfigError& e) {
     std::string what = e.what();
     if (!what.empty() && what.back() == '\n') what.pop_back();

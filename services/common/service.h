@@ -1,6 +1,6 @@
 // What every rfdi process shares: the configuration flags of `rfdi sim` (--config, --set,
-// --fault, --model-mismatch, --seed, --duration, --noise-scale) plus --domain, --profile and
-// --mode; and the life of a service process: flags parsed, configuration loaded (status 2 and
+// --fault, --model-mismatch, --seed, --duration, --noise-scale) plus --domain, --profile,
+// --mode and --secure; and the life of a service process: flags parsed, configuration loaded (status 2 and
 // the loader's message if it is bad), SIGINT/SIGTERM mapped to Service::stop() by a signal thread,
 // status 1 if the service fails.
 #pragma once
@@ -23,17 +23,17 @@ struct ConfigFlags {
   double noise_scale = -1, duration = -1;
   int64_t seed = -1;
   int domain = -1;
-  std::string profile, mode;
+  std::string profile, mode, security_dir;
 };
 
-// Adds the configuration flags to `app`; `dds` adds --domain, --profile and --mode.
+// Adds the configuration flags to `app`; `dds` adds --domain, --profile, --mode and --secure.
 void add_config_flags(CLI::App& app, ConfigFlags& f, bool dds);
 // Layers the configuration the flags name; `merged` (optional) receives the layered protobuf.
 // Throws ConfigError.
 [[nodiscard]] SystemParams load_config(const ConfigFlags& f, config::Config* merged = nullptr);
-
-// deploy/dds/local.xml of the source tree this binary was built from, if it is there; else "".
-[[nodiscard]] std::string default_profile();
+// In a service process: the layered configuration service_main loaded, set before the service
+// is made (the recorder records it).
+[[nodiscard]] const config::Config& service_config();
 
 class Service {
  public:

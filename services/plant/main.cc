@@ -50,7 +50,8 @@ class PlantService : public Service {
         bounds_(wire_bounds(p)),
         node_("rfdi-plant", p.dds_domain, p.dds_profile_file,
               p.mode == RunMode::kRealtime ? dds::Dispatch::poll_every(std::chrono::milliseconds(1))
-                                   : dds::Dispatch::receive_thread()),
+                                   : dds::Dispatch::receive_thread(),
+              security_of(p, dds::service::kPlant)),
         plant_(make_plant_robot(p), p.plant),
         n_(static_cast<int>(p.plant.q0.size())),
         state_w_(node_.writer<msg::JointStatePubSubType>(dds::topic::kState, dds::profile::kStateWriter)),

@@ -9,10 +9,19 @@
 // step, or once nothing has come for a second, and exits 0. On SIGINT/SIGTERM before that, it
 // writes what it has scored. "complete" in "timing" is true only if every step of the run was
 // scored with every stream.
+// --record FILE: every sample of every topic as it came (before any check: the recording is of
+// the bus), as MCAP (common/record/recording.h), with its source timestamp and reception time;
+// the configuration first, the report last. Only then are the topics this service does not read
+// (injections, detections, commands, acknowledgements, heartbeats) subscribed to, and samples
+// serialized. Not in realtime: rfdi/supervisor/status, which nobody reads there; subscribing to
+// it at 1 kHz cost more CPU than the rest of the recording (README "Recordings"), on the two
+// cores the realtime loop shares. A recording that cannot be written is given up (logged; the
+// file keeps its whole chunks), the run goes on, and the exit status is 1.
 #include <algorithm>
 #include <map>
 #include <set>
 
+#include "common/record/recording.h"
 #include "common/report/report.h"
 #include "common/report/trace.h"
 #include "common/sim/simulation.h"
@@ -46,12 +55,13 @@ class RecorderService : public Service {
  public:
   static constexpr int64_t kRing = 8192;
   RecorderService(const SystemParams& p, std::shared_ptr<spdlog::logger> log, std::string report,
-                  std::string trace)
+                  std::string trace, const std::string& record)
       : p_(p),
         log_(std::move(log)),
         report_path_(std::move(report)),
         bounds_(wire_bounds(p)),
-        node_("rfdi-recorder", p.dds_domain, p.dds_profile_file, dds::Dispatch::poll_every(std::chrono::milliseconds(5))),
+        node_("rfdi-recorder", p.dds_domain, p.dds_profile_file, dds::Dispatch::poll_every(std::chrono::milliseconds(5)),
+              security_of(p, dds::service::kRecorder)),
         n_(static_cast<int>(p.plant.q0.size())),
         lockstep_(p.mode == RunMode::kLockstep),
         eval_(p_),
@@ -75,6 +85,7 @@ class RecorderService : public Service {
                  RejectLog(*log_, dds::topic::kInjected), RejectLog(*log_, dds::topic::kHealth)} {
     if (!trace.empty()) trace_ = std::make_unique<TraceWriter>(trace, n_);
     for (int i = 0; i < n_; ++i) classes_[i] = FaultClass::kNone;
+    if (!record.empty()) start_recording(record);
   }
 
   void stop() override { node_.stop(); }
@@ -172,6 +183,7 @@ class RecorderService : public Service {
   void take(fdds::DataReader* r, Topic topic, const char* owner, M& buf, T& tmp, F parse, G store) {
     RejectLog& rejects = rejects_[topic];
     dds::drain_info(r, buf, [&](const M& m, const fdds::SampleInfo& info) {
+      record(m, info);
       std::string why = peers_.watch().check_source(owner, dds::participant_of(info));
       if (why.empty()) why = parse(m, tmp);
       if (!why.empty()) return rejects.reject(m.k(), why);
@@ -183,8 +195,10 @@ class RecorderService : public Service {
   }
 
   void drain() {
+    drain_recorded_only();
     // Injections first: a fault must be known before the steps it affects are scored.
     dds::drain_info(injected_r_, injected_msg_, [&](const msg::InjectionResult& m, const fdds::SampleInfo& info) {
+      record(m, info);
       dds::InjectionOutcome o;
       std::string why = peers_.watch().check_source(dds::service::kPlant, dds::participant_of(info));
       if (why.empty()) why = dds::from_msg(m, bounds_, o);
@@ -218,6 +232,7 @@ class RecorderService : public Service {
          [&](const msg::SupervisorStatus& m, dds::SupervisorProgress& x) { return dds::from_msg(m, bounds_, x); },
          [&](Step& s, const dds::SupervisorProgress& x) { s.st = x, s.status = true; });
     dds::drain_info(diagnosis_r_, diagnosis_msg_, [&](const msg::FaultDiagnosis& m, const fdds::SampleInfo& info) {
+      record(m, info);
       Diagnosis d;
       std::string why = peers_.watch().check_source(dds::service::kSupervisor, dds::participant_of(info));
       if (why.empty()) why = dds::from_msg(m, bounds_, d);  // index < kMaxEvents: index + 1 cannot wrap
@@ -232,6 +247,7 @@ class RecorderService : public Service {
       diagnoses_[index] = d;
     });
     dds::drain_info(alert_r_, alert_msg_, [&](const msg::Alert& m, const fdds::SampleInfo& info) {
+      record(m, info);
       dds::AlertEvent e;
       std::string why = dds::from_msg(m, bounds_, e);  // its source named and its id in that source's range
       if (why.empty()) why = peers_.watch().check_source(e.source.c_str(), dds::participant_of(info));
@@ -386,6 +402,7 @@ class RecorderService : public Service {
       const Json report = make_report(p_, run_mode_name(p_.mode), last_k_ + 1, eval_,
                                       SupervisorRecord{diagnoses, responses, alerts}, method_, timing);
       const std::string text = report.dump(2) + "\n";
+      finish_recording(text);
       if (report_path_.empty()) {
         std::fwrite(text.data(), 1, text.size(), stdout);
       } else {
@@ -393,11 +410,88 @@ class RecorderService : public Service {
       }
       log_->info("{} report of {} steps written{}{}", complete ? "complete" : "partial", last_k_ + 1,
                  report_path_.empty() ? "" : " to ", report_path_);
-      return true;
+      return !recording_failed_;
     } catch (const std::exception& e) {
       log_->error("{}", e.what());
       return false;
     }
+  }
+
+  // --record: the recording opened (its configuration and metadata written), and readers of the
+  // topics the scoring does not read. A topic that cannot be read (DDS Security permissions that
+  // do not grant it) is left out of the recording, with a warning.
+  void start_recording(const std::string& path) {
+    rec_ = std::make_unique<record::Writer>(
+        path, record::run_info(p_, run_mode_name(p_.mode), "wall",
+                               record::config_text(service_config(), "rfdi-recorder"), wall_ns()));
+    const auto extra = [&](auto pubsub, const char* topic, const char* profile) {
+      try {
+        return node_.reader<decltype(pubsub)>(topic, profile);
+      } catch (const dds::DdsError& e) {
+        log_->warn("recording without {}: {}", topic, e.what());
+        return static_cast<fdds::DataReader*>(nullptr);
+      }
+    };
+    inject_r_ = extra(msg::FaultInjectionPubSubType{}, dds::topic::kInject, dds::profile::kEventReader);
+    detection_r_ = extra(msg::FaultDetectionPubSubType{}, dds::topic::kDetection, dds::profile::kEventReader);
+    accommodation_r_ = extra(msg::AccommodationCommandPubSubType{}, dds::topic::kAccommodation,
+                             dds::profile::kEventReader);
+    ack_r_ = extra(msg::AlertAckPubSubType{}, dds::topic::kAck, dds::profile::kEventReader);
+    health_r_ = extra(msg::HeartbeatPubSubType{}, dds::topic::kHealth, dds::profile::kHealthReader);
+    log_->info("recording every topic to {}", path);
+  }
+
+  static uint64_t wall_ns() {
+    return static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                     std::chrono::system_clock::now().time_since_epoch())
+                                     .count());
+  }
+
+  // One sample into the recording; a write error ends the recording (not the run).
+  template <typename M>
+  void record(const M& m, const fdds::SampleInfo& info) {
+    if (!rec_) return;
+    try {
+      rec_->write(m, info);
+    } catch (const std::exception& e) {
+      log_->error("recording stopped: {}", e.what());
+      rec_.reset();
+      recording_failed_ = true;
+    }
+  }
+
+  template <typename M>
+  void drain_recorded(fdds::DataReader* r, M& buf) {
+    if (r != nullptr) dds::drain_info(r, buf, [&](const M& m, const fdds::SampleInfo& info) { record(m, info); });
+  }
+
+  void drain_recorded_only() {
+    if (!rec_) return;
+    drain_recorded(inject_r_, inject_msg_);
+    drain_recorded(detection_r_, detection_msg_);
+    drain_recorded(accommodation_r_, accommodation_msg_);
+    drain_recorded(ack_r_, ack_msg_);
+    drain_recorded(health_r_, health_msg_);
+  }
+
+  // The report as the recording's last attachment, the summary and the footer; the writer's
+  // figures in the log.
+  void finish_recording(const std::string& report) {
+    if (!rec_) return;
+    try {
+      drain_recorded_only();
+      rec_->finish(report, wall_ns());
+      const auto& st = rec_->stats();
+      log_->info("recording {}: {} messages in {} chunks, {:.1f} MB; chunk write {:.2f} ms mean, "
+                 "{:.2f} ms max",
+                 rec_->path(), st.messages, st.chunks, static_cast<double>(st.bytes) / 1e6,
+                 st.chunks > 0 ? 1e3 * st.chunk_write_s / static_cast<double>(st.chunks) : 0.0,
+                 1e3 * st.chunk_write_max_s);
+    } catch (const std::exception& e) {
+      log_->error("recording not finished: {}", e.what());
+      recording_failed_ = true;
+    }
+    rec_.reset();
   }
 
   const SystemParams p_;
@@ -427,6 +521,19 @@ class RecorderService : public Service {
     return n;
   }
   std::unique_ptr<TraceWriter> trace_;
+  // --record: the recording, and the readers only it needs (null when not recording).
+  std::unique_ptr<record::Writer> rec_;
+  bool recording_failed_ = false;
+  fdds::DataReader* inject_r_ = nullptr;
+  fdds::DataReader* detection_r_ = nullptr;
+  fdds::DataReader* accommodation_r_ = nullptr;
+  fdds::DataReader* ack_r_ = nullptr;
+  fdds::DataReader* health_r_ = nullptr;
+  msg::FaultInjection inject_msg_;
+  msg::FaultDetection detection_msg_;
+  msg::AccommodationCommand accommodation_msg_;
+  msg::AlertAck ack_msg_;
+  msg::Heartbeat health_msg_;
   msg::JointState state_msg_;
   msg::PlantTruth truth_msg_;
   msg::TorqueCommand torque_msg_;
@@ -467,14 +574,15 @@ class RecorderService : public Service {
 }  // namespace rfdi
 
 int main(int argc, char** argv) {
-  static std::string report, trace;
+  static std::string report, trace, record;
   return rfdi::service_main(
       argc, argv, rfdi::dds::service::kRecorder,
       [](CLI::App& app) {
         app.add_option("--report", report, "Write the JSON report here (default: stdout)");
         app.add_option("--trace", trace, "Write every step as CSV here");
+        app.add_option("--record", record, "Record every topic as MCAP here (written as the run goes)");
       },
       [](const rfdi::SystemParams& p, auto log, CLI::App&) {
-        return std::make_unique<rfdi::RecorderService>(p, log, report, trace);
+        return std::make_unique<rfdi::RecorderService>(p, log, report, trace, record);
       });
 }

@@ -13,6 +13,7 @@
 #include "common/config/config.h"
 #include "common/dds/names.h"
 #include "common/dds/node.h"
+#include "common/dds/security.h"
 #include "common/dds/translate.h"
 #include "idl/rfdiPubSubTypes.h"
 #include "services/common/service.h"
@@ -23,8 +24,18 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
 
-std::string profile_or_default(const std::string& given) {
-  return given.empty() ? default_profile() : given;
+// "on domain N (profile P)": said whenever nothing answered, so a user on the wrong domain or
+// transport sees which were used.
+std::string where(const ConsoleFlags& f) {
+  return "on domain " + std::to_string(f.domain) + " (profile: " + dds::Node::profile_source(f.profile) + ")";
+}
+
+dds::Security security(const ConsoleFlags& f) { return {f.security_dir, f.identity}; }
+
+// Credentials that cannot be read are bad input (exit 2), said before anything starts; "" if
+// fine or none asked for.
+std::string bad_credentials(const ConsoleFlags& f) {
+  return f.security_dir.empty() ? "" : dds::check_security(security(f));
 }
 
 void print_alert(const dds::AlertEvent& e, bool update) {
@@ -45,8 +56,12 @@ void on_signal(int) { g_stop = 1; }
 }  // namespace
 
 int show_alerts(const ConsoleFlags& f) {
+  if (const std::string why = bad_credentials(f); !why.empty()) {
+    std::fprintf(stderr, "rfdi alerts: %s\n", why.c_str());
+    return 2;
+  }
   try {
-    dds::Node node("rfdi-alerts", f.domain, profile_or_default(f.profile));
+    dds::Node node("rfdi-alerts", f.domain, f.profile, dds::Dispatch::wait_set(), security(f));
     auto* r = node.reader<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventReader);
     node.enable();
     signal(SIGINT, on_signal);
@@ -93,8 +108,8 @@ int show_alerts(const ConsoleFlags& f) {
     }
     if (!f.follow) {
       if (matched_at == Clock::time_point{}) {
-        std::fprintf(stderr, "rfdi alerts: no alert publisher on domain %d within %.1f s\n",
-                     f.domain, f.wait_s);
+        std::fprintf(stderr, "rfdi alerts: no alert publisher %s within %.1f s\n",
+                     where(f).c_str(), f.wait_s);
         return 1;
       }
       for (const auto& [id, e] : seen) print_alert(e, false);
@@ -132,8 +147,12 @@ int inject_fault(const ConsoleFlags& f) {
     std::fprintf(stderr, "rfdi inject: %s\n", e.what());
     return 2;
   }
+  if (const std::string why = bad_credentials(f); !why.empty()) {
+    std::fprintf(stderr, "rfdi inject: %s\n", why.c_str());
+    return 2;
+  }
   try {
-    dds::Node node("rfdi-inject", f.domain, profile_or_default(f.profile));
+    dds::Node node("rfdi-inject", f.domain, f.profile, dds::Dispatch::wait_set(), security(f));
     auto* w = node.writer<msg::FaultInjectionPubSubType>(dds::topic::kInject, dds::profile::kEventWriter);
     auto* r = node.reader<msg::InjectionResultPubSubType>(dds::topic::kInjected, dds::profile::kEventReader);
     node.enable();
@@ -170,8 +189,8 @@ int inject_fault(const ConsoleFlags& f) {
         sent = true;
       }
     }
-    std::fprintf(stderr, "rfdi inject: %s\n",
-                 sent ? "no answer from the plant" : "no plant on this domain");
+    std::fprintf(stderr, "rfdi inject: %s %s\n",
+                 sent ? "no answer from the plant" : "no plant", where(f).c_str());
     return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rfdi inject: %s\n", e.what());
@@ -180,8 +199,12 @@ int inject_fault(const ConsoleFlags& f) {
 }
 
 int acknowledge_alert(const ConsoleFlags& f) {
+  if (const std::string why = bad_credentials(f); !why.empty()) {
+    std::fprintf(stderr, "rfdi ack: %s\n", why.c_str());
+    return 2;
+  }
   try {
-    dds::Node node("rfdi-ack", f.domain, profile_or_default(f.profile));
+    dds::Node node("rfdi-ack", f.domain, f.profile, dds::Dispatch::wait_set(), security(f));
     auto* r = node.reader<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventReader);
     auto* w = node.writer<msg::AlertAckPubSubType>(dds::topic::kAck, dds::profile::kEventWriter);
     node.enable();
@@ -214,10 +237,11 @@ int acknowledge_alert(const ConsoleFlags& f) {
         sent = true;
       }
     }
-    std::fprintf(stderr, "rfdi ack: alert %llu %s\n", static_cast<unsigned long long>(f.id),
-                 !sent    ? "not acknowledged: no supervisor on this domain"
+    std::fprintf(stderr, "rfdi ack: alert %llu %s %s\n", static_cast<unsigned long long>(f.id),
+                 !sent    ? "not acknowledged: no supervisor"
                  : exists ? "not confirmed acknowledged by the supervisor"
-                          : "not found (no such alert on this domain)");
+                          : "not found (no such alert)",
+                 where(f).c_str());
     return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rfdi ack: %s\n", e.what());

@@ -19,6 +19,8 @@ struct ConsoleFlags {
   std::string who;
   std::string fault;                 // inject: the --fault SPEC
   std::vector<std::string> configs;  // inject: the configuration the spec's defaults come from
+  std::string security_dir;          // DDS Security credentials ("" = none)
+  std::string identity = "operator"; // whose credentials in it
 };
 
 int show_alerts(const ConsoleFlags& f);

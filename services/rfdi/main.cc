@@ -21,6 +21,8 @@
 #include "common/report/trace.h"
 #include "services/common/service.h"
 #include "services/rfdi/console.h"
+#include "services/rfdi/recording.h"
+#include "services/rfdi/inspect.h"
 #include "services/rfdi/run.h"
 #include "services/rfdi/sweep.h"
 
@@ -28,30 +30,34 @@ namespace {
 
 struct SimFlags {
   rfdi::ConfigFlags config;
-  std::string report, trace;
+  std::string report, trace, record;
 };
 
 int run_sim(const SimFlags& f) {
   rfdi::SystemParams p;
+  rfdi::config::Config merged;
   try {
-    p = rfdi::load_config(f.config);
+    p = rfdi::load_config(f.config, &merged);
   } catch (const rfdi::ConfigError& e) {
     std::cerr << "rfdi sim: " << e.what() << (std::string(e.what()).back() == '\n' ? "" : "\n");
     return 2;
   }
   // Outputs that cannot be written (or would replace each other) are bad input: nothing runs.
-  if (const std::string why = rfdi::check_output_paths(f.report, f.trace); !why.empty()) {
+  if (const std::string why = rfdi::check_output_paths(f.report, f.trace, f.record); !why.empty()) {
     std::cerr << "rfdi sim: " << why << "\n";
     return 2;
   }
   std::unique_ptr<rfdi::TraceWriter> trace;
+  std::unique_ptr<rfdi::SimRecording> recording;
   try {
     if (!f.trace.empty()) trace = std::make_unique<rfdi::TraceWriter>(f.trace, p.plant.q0.size());
+    if (!f.record.empty()) recording = std::make_unique<rfdi::SimRecording>(f.record, p, merged);
     rfdi::Simulation sim(p);
     const bool bar = isatty(STDERR_FILENO) != 0;
     const int64_t tick = std::max<int64_t>(1, p.steps / 50);
     const auto t0 = std::chrono::steady_clock::now();
     sim.run([&](const rfdi::StepView& v) {
+      if (recording) recording->step(v, sim);
       if (trace) {
         std::array<rfdi::FaultClass, rfdi::kMaxJoints> classes{};
         for (int i = 0; i < v.sample.q.size(); ++i) classes[i] = v.supervisor.current_class(i);
@@ -69,6 +75,7 @@ int run_sim(const SimFlags& f) {
         rfdi::make_report(p, "sim", sim.steps_done(), sim.evaluator(), sim.supervisor().record(),
                           sim.identifier().method(), {wall, sim.steps_done() * p.dt, {}});
     const std::string text = report.dump(2) + "\n";
+    if (recording) recording->finish(text);
     if (!f.report.empty()) {
       rfdi::write_file_atomically(f.report, text);
     } else {
@@ -94,6 +101,8 @@ int main(int argc, char** argv) {
   rfdi::add_config_flags(*sim, f.config, false);
   sim->add_option("--report", f.report, "Write the JSON report here (default: stdout)");
   sim->add_option("--trace", f.trace, "Write every step as CSV here");
+  sim->add_option("--record", f.record,
+                  "Record every step's topics as MCAP here (as rfdi run --record does)");
 
   rfdi::RunFlags rf;
   auto* run = app.add_subcommand(
@@ -101,6 +110,8 @@ int main(int argc, char** argv) {
   rfdi::add_config_flags(*run, rf.config, true);
   run->add_option("--report", rf.report, "Have the recorder write the JSON report here");
   run->add_option("--trace", rf.trace, "Have the recorder write every step as CSV here");
+  run->add_option("--record", rf.record,
+                  "Have the recorder record every topic as MCAP here (written as the run goes)");
   run->add_option("--run-dir", rf.run_dir,
                   "Directory for the run's configuration, logs and service list (default: a new "
                   "/tmp/rfdi-run-* directory)");
@@ -115,9 +126,12 @@ int main(int argc, char** argv) {
       "inject", "Have the running plant apply a fault now (or at its onset) and print its answer");
   for (auto* c : {alerts, ack, inject}) {
     c->add_option("--domain", cf.domain, "DDS domain id")->check(CLI::Range(0, 232));
-    c->add_option("--profile", cf.profile, "Fast DDS XML profile file (default deploy/dds/local.xml)")
+    c->add_option("--profile", cf.profile, "Fast DDS XML profile file (default: the built-in deploy/dds/local.xml)")
         ->check(CLI::ExistingFile);
     c->add_option("--wait", cf.wait_s, "Seconds to wait for discovery")->check(CLI::PositiveNumber);
+    c->add_option("--secure", cf.security_dir,
+                  "DDS Security credentials directory (deploy/security/make-credentials.sh makes one)");
+    c->add_option("--identity", cf.identity, "Whose credentials in the --secure directory (default: operator)");
   }
   alerts->add_flag("--follow,-f", cf.follow, "Keep printing alerts and updates until Ctrl-C");
   ack->add_option("id", cf.id, "Alert id")->required()->check(CLI::PositiveNumber);
@@ -130,6 +144,12 @@ int main(int argc, char** argv) {
                      "Configuration whose fault_defaults fill slope and tau_max (repeatable)")
       ->check(CLI::ExistingFile);
   inject->add_option("--who", cf.who, "Who injects (default: the user name)");
+
+  rfdi::InspectFlags inf;
+  const rfdi::InspectCommands inspect = rfdi::add_inspect_commands(app, inf);
+
+  rfdi::McapInfoFlags mf;
+  auto* mcap_info = rfdi::add_mcap_info_command(app, mf);
 
   std::vector<std::string> summary_reports;
   auto* summary = app.add_subcommand("summary", "Print a table of detection and identification results");
@@ -149,7 +169,11 @@ int main(int argc, char** argv) {
   if (alerts->parsed()) return rfdi::show_alerts(cf);
   if (ack->parsed()) return rfdi::acknowledge_alert(cf);
   if (inject->parsed()) return rfdi::inject_fault(cf);
+  if (inspect.topics->parsed()) return rfdi::list_topics(inf);
+  if (inspect.echo->parsed()) return rfdi::echo_topic(inf);
+  if (inspect.top->parsed()) return rfdi::show_top(inf);
   if (summary->parsed()) return rfdi::print_summary(summary_reports);
+  if (mcap_info->parsed()) return rfdi::mcap_info(mf);
   if (sweep->parsed()) return rfdi::run_sweep(wf, argc, argv);
   return 2;
 }

@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <climits>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -22,6 +23,7 @@
 
 #include "common/config/config.h"
 #include "common/dds/names.h"
+#include "common/dds/security.h"
 #include "common/report/output.h"
 #include "services/rfdi/shm.h"
 
@@ -228,12 +230,26 @@ bool running(const std::vector<Child>& children, const std::string& name) {
   return false;
 }
 
+// DDS Security (dds.security_dir): every service's credentials readable before any starts, and
+// the directory made absolute in the configuration the services read, so that it means the same
+// whatever their working directory. "" if fine (or no security), else what is wrong.
+std::string check_credentials(SystemParams& p, config::Config& merged) {
+  if (p.dds_security_dir.empty()) return "";
+  char buf[PATH_MAX];
+  if (realpath(p.dds_security_dir.c_str(), buf) != nullptr) p.dds_security_dir = buf;
+  merged.mutable_dds()->set_security_dir(p.dds_security_dir);
+  for (const char* name : dds::service::kAll) {
+    const std::string why = dds::check_security({p.dds_security_dir, name});
+    if (!why.empty()) return why;
+  }
+  return "";
+}
+
 }  // namespace
 
 int run_system(const RunFlags& f) {
   // The configuration, validated before anything starts.
   ConfigFlags cf = f.config;
-  if (cf.profile.empty()) cf.profile = default_profile();
   if (cf.mode.empty()) cf.mode = "lockstep";
   SystemParams p;
   config::Config merged;
@@ -246,9 +262,13 @@ int run_system(const RunFlags& f) {
     return 2;
   }
   // The outputs too: a report that cannot be written must not wait for the whole run to say so.
-  const std::string bad_output = check_output_paths(f.report, f.trace);
+  const std::string bad_output = check_output_paths(f.report, f.trace, f.record);
   if (!bad_output.empty()) {
     std::cerr << "rfdi run: " << bad_output << "\n";
+    return 2;
+  }
+  if (const std::string why = check_credentials(p, merged); !why.empty()) {
+    std::cerr << "rfdi run: " << why << "\n";
     return 2;
   }
   const std::string bin = f.bin_dir.empty() ? self_dir() : f.bin_dir;
@@ -307,6 +327,7 @@ int run_system(const RunFlags& f) {
     if (name == std::string(dds::service::kRecorder)) {
       if (!f.report.empty()) argv.insert(argv.end(), {"--report", f.report});
       if (!f.trace.empty()) argv.insert(argv.end(), {"--trace", f.trace});
+      if (!f.record.empty()) argv.insert(argv.end(), {"--record", f.record});
     }
     Child c;
     c.name = name;
@@ -392,6 +413,7 @@ int run_system(const RunFlags& f) {
   if (status == 0) {
     std::cerr << "rfdi run: done in " << wall << " s";
     if (!f.report.empty()) std::cerr << "; report " << f.report;
+    if (!f.record.empty()) std::cerr << "; recording " << f.record;
     std::cerr << "\n";
   } else {
     std::cerr << "rfdi run: failed: " << failure << "\n";

@@ -13,7 +13,7 @@ namespace rfdi {
 
 struct RunFlags {
   ConfigFlags config;
-  std::string report, trace, run_dir, bin_dir;
+  std::string report, trace, record, run_dir, bin_dir;
   double linger_s = 2.0;
 };
 

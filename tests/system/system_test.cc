@@ -53,6 +53,36 @@ INSTANTIATE_TEST_SUITE_P(Scenarios, LockstepMatchesSim,
                          ::testing::Values("paper_free_swinging", "paper_ramp", "paper_saturated",
                                            "accommodation"));
 
+// Over UDP only, discovery through a Fast DDS discovery server (deploy/dds/udp.xml, the several-
+// hosts profile, pointed at a server of the test's own on loopback): the same report as in
+// process, and the server survives the run (it once crashed on a type object rfdi announced).
+TEST_F(System, DiscoveryServerRunMatchesSim) {
+  const int port = 21000 + domain_;
+  std::string xml = slurp("deploy/dds/udp.xml");
+  const std::string from = "<port>11811</port>";
+  const auto at = xml.find(from);
+  ASSERT_NE(at, std::string::npos);
+  xml.replace(at, from.size(), "<port>" + std::to_string(port) + "</port>");
+  const std::string profile = dir_ + "/udp.xml";
+  std::ofstream(profile) << xml;
+  const pid_t server = helper({"/usr/bin/fast-discovery-server", "-i", "0", "-l", "127.0.0.1", "-p",
+                               std::to_string(port)},
+                              dir_ + "/server.out");
+  ASSERT_TRUE(wait_for_log(dir_ + "/server.out", "Server Addresses", 10s)) << slurp(dir_ + "/server.out");
+  const std::string scenario = "deploy/scenarios/paper_ramp.pbtxt";
+  ASSERT_EQ(wait_for(start_run({"--config", scenario, "--profile", profile}, dir_ + "/run.json"), 400s), 0)
+      << slurp(dir_ + "/run.out");
+  EXPECT_TRUE(alive(server)) << slurp(dir_ + "/server.out");
+  // Asked to stop, it removes its shared-memory files itself (killed, it would leave them).
+  kill(server, SIGINT);
+  EXPECT_EQ(wait_for(server, 10s), 0) << slurp(dir_ + "/server.out");
+  ASSERT_EQ(sim({"--config", scenario}, dir_ + "/sim.json"), 0);
+  const Json run = Json::parse(slurp(dir_ + "/run.json"));
+  EXPECT_TRUE(run["timing"]["complete"].get<bool>());
+  const Json a = without_run_fields(run), b = without_run_fields(Json::parse(slurp(dir_ + "/sim.json")));
+  EXPECT_EQ(a, b) << first_difference(a, b);
+}
+
 // --- realtime ---------------------------------------------------------------------------------
 
 TEST_F(System, RealtimeFreeSwingingMeetsTheTargets) {
@@ -266,6 +296,145 @@ TEST_F(System, AlertsShownToALateConsoleAndAcknowledged) {
   for (size_t i = 1; i < r["alerts"].size(); ++i) {
     EXPECT_FALSE(r["alerts"][i]["acknowledged"].get<bool>()) << r["alerts"][i].dump();
   }
+}
+
+// --- seeing a running system: rfdi topics, echo, top -------------------------------------------
+
+// The JSON lines of a command's output.
+std::vector<Json> json_lines(const std::string& path) {
+  std::vector<Json> out;
+  std::istringstream in(slurp(path));
+  std::string line;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line[0] == '{') out.push_back(Json::parse(line));
+  }
+  return out;
+}
+
+TEST_F(System, ToolsSeeTopicsSamplesAndServices) {
+  // The subject is what the tools see, not the pace: a service slowed by a loaded machine must not
+  // be taken for a lost one (the slack of the sanitized runs, always).
+  const pid_t run = start_run({"--mode", "realtime", "--duration", "10", "--fault",
+                               "joint=2,type=free_swinging,onset=1", "--set",
+                               "supervisor.apply_responses=false", "--trace", dir_ + "/trace.csv",
+                               "--set", "dds.service_timeout_ms=2000", "--set",
+                               "plant.command_miss_limit=100000"},
+                              dir_ + "/run.json");
+  ASSERT_TRUE(wait_for_log(dir_ + "/supervisor.log", "alert 1 ", 60s)) << slurp(dir_ + "/run.out");
+  const std::string d = std::to_string(domain_);
+
+  // Every topic with its type, its writers by service, and at least the readers rfdi makes.
+  ASSERT_EQ(wait_for(helper({rfdi_bin(), "topics", "--domain", d, "--json"}, dir_ + "/topics.out"), 30s), 0)
+      << slurp(dir_ + "/topics.out");
+  std::map<std::string, Json> topics;
+  for (const Json& t : json_lines(dir_ + "/topics.out")) topics[t["topic"]] = t;
+  const std::map<std::string, std::pair<std::string, std::vector<std::string>>> expected = {
+      {"rfdi/plant/state", {"JointState", {"plant"}}},
+      {"rfdi/plant/truth", {"PlantTruth", {"plant"}}},
+      {"rfdi/plant/injected", {"InjectionResult", {"plant"}}},
+      {"rfdi/plant/inject", {"FaultInjection", {}}},
+      {"rfdi/control/torque", {"TorqueCommand", {"controller"}}},
+      {"rfdi/detector/residual", {"Residual", {"detector"}}},
+      {"rfdi/detector/detection", {"FaultDetection", {"detector"}}},
+      {"rfdi/identifier/signature", {"FaultSignature", {"identifier"}}},
+      {"rfdi/supervisor/diagnosis", {"FaultDiagnosis", {"supervisor"}}},
+      {"rfdi/supervisor/accommodation", {"AccommodationCommand", {"supervisor"}}},
+      {"rfdi/supervisor/status", {"SupervisorStatus", {"supervisor"}}},
+      {"rfdi/supervisor/alert", {"Alert", {"controller", "plant", "supervisor"}}},
+      {"rfdi/operator/ack", {"AlertAck", {}}},
+      {"rfdi/health", {"Heartbeat", {"controller", "detector", "identifier", "plant", "recorder", "supervisor"}}},
+  };
+  for (const auto& [name, want] : expected) {
+    ASSERT_TRUE(topics.count(name)) << name << "\n" << slurp(dir_ + "/topics.out");
+    EXPECT_EQ(topics[name]["types"], Json::array({"rfdi::msg::" + want.first})) << name;
+    EXPECT_EQ(topics[name]["writers"].get<std::vector<std::string>>(), want.second) << name;
+  }
+  EXPECT_EQ(topics["rfdi/plant/state"]["readers"],
+            Json::array({"controller", "detector", "identifier", "recorder", "supervisor"}));
+  EXPECT_NE(topics["rfdi/plant/state"]["writer_qos"].get<std::string>().find("reliable volatile deadline 50ms"),
+            std::string::npos);
+
+  // Samples of the state stream, checked below against the recorder's trace of the same steps.
+  ASSERT_EQ(wait_for(helper({rfdi_bin(), "echo", "rfdi/plant/state", "--domain", d, "--json", "-n", "50"},
+                            dir_ + "/echo.out"),
+                     30s),
+            0)
+      << slurp(dir_ + "/echo.out");
+  const std::vector<Json> states = json_lines(dir_ + "/echo.out");
+  ASSERT_EQ(states.size(), 50u);
+
+  // Every service, running, from its heartbeats.
+  ASSERT_EQ(wait_for(helper({rfdi_bin(), "top", "--domain", d, "-n", "2", "--interval", "0.5"},
+                            dir_ + "/top.out"),
+                     30s),
+            0)
+      << slurp(dir_ + "/top.out");
+  const std::string top = slurp(dir_ + "/top.out");
+  const std::string last = top.substr(top.rfind("rfdi top"));
+  for (const char* svc : {"plant", "controller", "detector", "identifier", "supervisor", "recorder"}) {
+    const auto at = last.find(std::string("\n") + svc + " ");
+    ASSERT_NE(at, std::string::npos) << svc << "\n" << top;
+    const std::string row = last.substr(at + 1, last.find('\n', at + 1) - at - 1);
+    EXPECT_NE(row.find("running"), std::string::npos) << row;
+    EXPECT_NE(row.find(" yes "), std::string::npos) << row;
+  }
+
+  // The alerts, to a late joiner: the first one as the report has it.
+  ASSERT_EQ(wait_for(helper({rfdi_bin(), "echo", "rfdi/supervisor/alert", "--domain", d, "--json", "-n", "1"},
+                            dir_ + "/alert.out"),
+                     30s),
+            0)
+      << slurp(dir_ + "/alert.out");
+  const std::vector<Json> alerts = json_lines(dir_ + "/alert.out");
+  ASSERT_EQ(alerts.size(), 1u);
+
+  ASSERT_EQ(wait_for(run, 60s), 0) << slurp(dir_ + "/run.out");
+  const Json r = Json::parse(slurp(dir_ + "/run.json"));
+  bool found = false;
+  for (const Json& a : r["alerts"]) {
+    if (a.value("id", Json()) == alerts[0].value("id", Json())) {
+      found = true;
+      EXPECT_EQ(a.value("text", Json()), alerts[0].value("text", Json()));
+      EXPECT_NEAR(a.value("t_s", -1.0), alerts[0].value("t", -2.0), 1e-9);
+    }
+  }
+  EXPECT_TRUE(found) << alerts[0].dump();
+
+  // The trace's q at each echoed step (printed to 9 significant digits).
+  std::map<long long, std::vector<double>> trace;
+  std::istringstream in(slurp(dir_ + "/trace.csv"));
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    std::string cell;
+    std::vector<double> v;
+    while (std::getline(row, cell, ',') && v.size() < 3) v.push_back(std::stod(cell));
+    trace[std::llround(v[0] * 1000)] = {v[1], v[2]};
+  }
+  for (const Json& s : states) {
+    const long long k = s["k"];
+    ASSERT_TRUE(trace.count(k)) << k;
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_NEAR(s["q"][i].get<double>(), trace[k][i], 1e-8 * std::max(1.0, std::abs(trace[k][i]))) << k;
+    }
+  }
+}
+
+TEST_F(System, ToolsSayWhereTheyLookedWhenNothingAnswers) {
+  const std::string d = std::to_string(domain_);
+  for (const std::vector<std::string>& cmd :
+       {std::vector<std::string>{"topics"}, {"echo", "rfdi/plant/state"}, {"top"}}) {
+    std::vector<std::string> a = {rfdi_bin()};
+    a.insert(a.end(), cmd.begin(), cmd.end());
+    a.insert(a.end(), {"--domain", d, "--wait", "1"});
+    EXPECT_EQ(wait_for(helper(a, dir_ + "/none.out"), 30s), 1) << cmd[0];
+    const std::string out = slurp(dir_ + "/none.out");
+    EXPECT_NE(out.find("on domain " + d + " (profile: the built-in default profile"), std::string::npos)
+        << out;
+  }
+  EXPECT_EQ(wait_for(helper({rfdi_bin(), "echo", "rfdi/no/such", "--domain", d}, dir_ + "/bad.out"), 30s), 2);
+  EXPECT_NE(slurp(dir_ + "/bad.out").find("unknown topic 'rfdi/no/such'"), std::string::npos);
 }
 
 // --- faults injected into a running system ------------------------------------------------------

@@ -22,20 +22,16 @@ namespace {
 
 using namespace std::chrono_literals;
 
-// deploy/dds/local.xml with UDPv4 in place of shared memory.
+// deploy/dds/local.xml with its UDPv4 transport only, no shared memory.
 std::string udp_profile() {
   std::ifstream in("deploy/dds/local.xml");
   std::stringstream ss;
   ss << in.rdbuf();
   std::string x = ss.str();
-  const auto a = x.find("<type>SHM</type>");
+  const std::string shm = "<transport_id>rfdi_shm</transport_id><transport_id>rfdi_udp</transport_id>";
+  const auto a = x.find(shm);
   EXPECT_NE(a, std::string::npos);
-  x.replace(a, 16, "<type>UDPv4</type>");
-  for (const char* tag : {"segment_size", "port_queue_capacity"}) {
-    const auto b = x.find(std::string("<") + tag + ">");
-    const auto e = x.find(std::string("</") + tag + ">");
-    if (b != std::string::npos) x.erase(b, e + std::string(tag).size() + 3 - b);
-  }
+  if (a != std::string::npos) x.replace(a, shm.size(), "<transport_id>rfdi_udp</transport_id>");
   const std::string path = "/tmp/rfdi-node-test-" + std::to_string(getpid()) + ".xml";
   std::ofstream(path) << x;
   return path;
