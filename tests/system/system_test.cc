@@ -314,7 +314,9 @@ std::vector<Json> json_lines(const std::string& path) {
 TEST_F(System, ToolsSeeTopicsSamplesAndServices) {
   // The subject is what the tools see, not the pace: a service slowed by a loaded machine must not
   // be taken for a lost one (the slack of the sanitized runs, always).
-  const pid_t run = start_run({"--mode", "realtime", "--duration", "10", "--fault",
+  // 30 s: long enough that every tool below, started one after the other (each a participant
+  // that discovers the system first, slower still under the sanitizers), sees it still running.
+  const pid_t run = start_run({"--mode", "realtime", "--duration", "30", "--fault",
                                "joint=2,type=free_swinging,onset=1", "--set",
                                "supervisor.apply_responses=false", "--trace", dir_ + "/trace.csv",
                                "--set", "dds.service_timeout_ms=2000", "--set",
@@ -322,6 +324,22 @@ TEST_F(System, ToolsSeeTopicsSamplesAndServices) {
                               dir_ + "/run.json");
   ASSERT_TRUE(wait_for_log(dir_ + "/supervisor.log", "alert 1 ", 60s)) << slurp(dir_ + "/run.out");
   const std::string d = std::to_string(domain_);
+
+  // Every service, running, from its heartbeats (first: the run must still be running).
+  ASSERT_EQ(wait_for(helper({rfdi_bin(), "top", "--domain", d, "-n", "2", "--interval", "0.5"},
+                            dir_ + "/top.out"),
+                     30s),
+            0)
+      << slurp(dir_ + "/top.out");
+  const std::string top = slurp(dir_ + "/top.out");
+  const std::string last = top.substr(top.rfind("rfdi top"));
+  for (const char* svc : {"plant", "controller", "detector", "identifier", "supervisor", "recorder"}) {
+    const auto at = last.find(std::string("\n") + svc + " ");
+    ASSERT_NE(at, std::string::npos) << svc << "\n" << top;
+    const std::string row = last.substr(at + 1, last.find('\n', at + 1) - at - 1);
+    EXPECT_NE(row.find("running"), std::string::npos) << row;
+    EXPECT_NE(row.find(" yes "), std::string::npos) << row;
+  }
 
   // Every topic with its type, its writers by service, and at least the readers rfdi makes.
   ASSERT_EQ(wait_for(helper({rfdi_bin(), "topics", "--domain", d, "--json"}, dir_ + "/topics.out"), 30s), 0)
@@ -362,22 +380,6 @@ TEST_F(System, ToolsSeeTopicsSamplesAndServices) {
       << slurp(dir_ + "/echo.out");
   const std::vector<Json> states = json_lines(dir_ + "/echo.out");
   ASSERT_EQ(states.size(), 50u);
-
-  // Every service, running, from its heartbeats.
-  ASSERT_EQ(wait_for(helper({rfdi_bin(), "top", "--domain", d, "-n", "2", "--interval", "0.5"},
-                            dir_ + "/top.out"),
-                     30s),
-            0)
-      << slurp(dir_ + "/top.out");
-  const std::string top = slurp(dir_ + "/top.out");
-  const std::string last = top.substr(top.rfind("rfdi top"));
-  for (const char* svc : {"plant", "controller", "detector", "identifier", "supervisor", "recorder"}) {
-    const auto at = last.find(std::string("\n") + svc + " ");
-    ASSERT_NE(at, std::string::npos) << svc << "\n" << top;
-    const std::string row = last.substr(at + 1, last.find('\n', at + 1) - at - 1);
-    EXPECT_NE(row.find("running"), std::string::npos) << row;
-    EXPECT_NE(row.find(" yes "), std::string::npos) << row;
-  }
 
   // The alerts, to a late joiner: the first one as the report has it.
   ASSERT_EQ(wait_for(helper({rfdi_bin(), "echo", "rfdi/supervisor/alert", "--domain", d, "--json", "-n", "1"},
@@ -649,7 +651,9 @@ TEST_F(System, ARestartedDetectorRejoinsWithinOneSecond) {
     if (name != "recorder" && name != "detector") kill(pid, SIGTERM);
   }
   for (const auto& [name, pid] : pids) {
-    if (name != "recorder" && name != "detector") EXPECT_GE(wait_for(pid, 10s), 0) << name;
+    if (name != "recorder" && name != "detector") {
+      EXPECT_GE(wait_for(pid, 10s), 0) << name;
+    }
   }
 }
 
