@@ -114,7 +114,14 @@ add_custom_command(
   COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_SOURCE_DIR}/deploy/dds/local.xml -DOUT=${PROFILE_CC}
           -DNAME=kDefaultProfileXml -P ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
   DEPENDS ${CMAKE_SOURCE_DIR}/deploy/dds/local.xml ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake)
-add_library(rfdi_dds ${PROFILE_CC} common/dds/node.cc common/dds/translate.cc common/dds/health.cc common/dds/outbox.cc
+# And the one a participant under DDS Security uses by default (discovery over loopback unicast).
+set(SECURE_PROFILE_CC ${CMAKE_BINARY_DIR}/common/dds/secure_profile.cc)
+add_custom_command(
+  OUTPUT ${SECURE_PROFILE_CC}
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_SOURCE_DIR}/deploy/dds/secure.xml -DOUT=${SECURE_PROFILE_CC}
+          -DNAME=kSecureProfileXml -P ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+  DEPENDS ${CMAKE_SOURCE_DIR}/deploy/dds/secure.xml ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake)
+add_library(rfdi_dds ${PROFILE_CC} ${SECURE_PROFILE_CC} common/dds/node.cc common/dds/translate.cc common/dds/health.cc common/dds/outbox.cc
             common/dds/peer_watch.cc common/dds/security.cc)
 target_link_libraries(rfdi_dds PUBLIC rfdi_msgs rfdi_supervise rfdi_control)
 

@@ -54,12 +54,9 @@ target_link_libraries(rfdi_intruder PRIVATE rfdi_dds)
 add_executable(security_test system/security_test.cc)
 target_link_libraries(security_test PRIVATE rfdi_shm nlohmann_json::nlohmann_json GTest::gtest_main)
 add_dependencies(security_test rfdi rfdi_intruder)
-# Built but not yet in the suite: Secured.StrangersDiscoverNothingAndChangeNothing failed in the
-# last full run (a participant without credentials matched the state writer and read from it);
-# until that is understood and fixed, run it by hand: build/tests/security_test.
-# gtest_discover_tests(security_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "security_test."
-#                      PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
-#                      TIMEOUT 600 DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(security_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "security_test."
+                     PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
+                     TIMEOUT 600 DISCOVERY_TIMEOUT 60)
 # Outside readers and writers against the running system: the Cyclone DDS program of
 # tests/outside/ and tshark (system/outside_test.cc), one test at a time like system_test.
 add_subdirectory(outside)

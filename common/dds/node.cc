@@ -14,6 +14,7 @@
 
 namespace rfdi {
 extern const char* const kDefaultProfileXml;  // generated from deploy/dds/local.xml
+extern const char* const kSecureProfileXml;   // generated from deploy/dds/secure.xml
 }  // namespace rfdi
 
 namespace rfdi::dds {
@@ -32,16 +33,18 @@ std::string profile_path(const std::string& profile_file) {
 
 // Loads the profiles once per process for each source; Fast DDS refuses a second definition of a
 // profile name, so two different sources in one process are an error (named by the caller).
-void load_profiles(const std::string& path) {
+// With `secure` (DDS Security on), the built-in one is deploy/dds/secure.xml.
+void load_profiles(const std::string& path, bool secure) {
   static std::mutex mu;
   static std::set<std::string> loaded;
   std::lock_guard<std::mutex> lock(mu);
-  if (loaded.count(path) != 0) return;
+  const std::string key = path.empty() && secure ? "\n(secure)" : path;
+  if (loaded.count(key) != 0) return;
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   if (path.empty()) {
-    const std::string xml = kDefaultProfileXml;
+    const std::string xml = secure ? kSecureProfileXml : kDefaultProfileXml;
     if (factory->load_XML_profiles_string(xml.c_str(), xml.size()) != ReturnCode_t::RETCODE_OK) {
-      throw DdsError("the built-in default profile (deploy/dds/local.xml) did not load");
+      throw DdsError(Node::profile_source(path, secure) + " did not load");
     }
   } else {
     if (access(path.c_str(), R_OK) != 0) {
@@ -52,14 +55,16 @@ void load_profiles(const std::string& path) {
                      "source in this process already defined");
     }
   }
-  loaded.insert(path);
+  loaded.insert(key);
 }
 
 }  // namespace
 
-std::string Node::profile_source(const std::string& profile_file) {
+std::string Node::profile_source(const std::string& profile_file, bool secure) {
   const std::string path = profile_path(profile_file);
-  return path.empty() ? "the built-in default profile (deploy/dds/local.xml)" : path;
+  if (!path.empty()) return path;
+  return secure ? "the built-in secure profile (deploy/dds/secure.xml)"
+                : "the built-in default profile (deploy/dds/local.xml)";
 }
 
 Node::Node(const std::string& name, int domain, const std::string& profile_file,
@@ -71,11 +76,11 @@ Node::Node(const std::string& name, int domain, const std::string& profile_file,
   fqos.entity_factory().autoenable_created_entities = false;
   factory->set_qos(fqos);
   const std::string path = profile_path(profile_file);
-  load_profiles(path);
+  load_profiles(path, security.on());
   fdds::DomainParticipantQos qos;
   if (factory->get_participant_qos_from_profile(profile::kParticipant, qos) !=
       ReturnCode_t::RETCODE_OK) {
-    throw DdsError(profile_source(profile_file) + ": no participant profile '" +
+    throw DdsError(profile_source(profile_file, security.on()) + ": no participant profile '" +
                    profile::kParticipant + "'");
   }
   qos.name(name);

@@ -65,7 +65,8 @@ class Node {
   // discovery runs until every type is registered. `name` becomes the participant name.
   // With `security` on, the participant authenticates as security.identity and is bound by its
   // permissions (common/dds/security.h); a credentials file missing or unreadable throws
-  // SecurityError before anything is created.
+  // SecurityError before anything is created. Its built-in profile is then deploy/dds/secure.xml
+  // (discovery over loopback unicast: README "Closed to strangers: DDS Security").
   Node(const std::string& name, int domain, const std::string& profile_file,
        Dispatch dispatch = Dispatch::wait_set(), const Security& security = {});
   ~Node();
@@ -117,8 +118,8 @@ class Node {
   [[nodiscard]] bool stopped() const { return stop_.load(); }
 
   // Where the profiles of a Node made with `profile_file` come from, as said to users: the file,
-  // or "the built-in default profile".
-  [[nodiscard]] static std::string profile_source(const std::string& profile_file);
+  // or "the built-in default profile" (with `secure`, DDS Security on: the built-in secure one).
+  [[nodiscard]] static std::string profile_source(const std::string& profile_file, bool secure = false);
 
   [[nodiscard]] static int matched(fdds::DataWriter* w);
   [[nodiscard]] static int matched(fdds::DataReader* r);

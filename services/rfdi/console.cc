@@ -27,7 +27,7 @@ using namespace std::chrono_literals;
 // "on domain N (profile P)": said whenever nothing answered, so a user on the wrong domain or
 // transport sees which were used.
 std::string where(const ConsoleFlags& f) {
-  return "on domain " + std::to_string(f.domain) + " (profile: " + dds::Node::profile_source(f.profile) + ")";
+  return "on domain " + std::to_string(f.domain) + " (profile: " + dds::Node::profile_source(f.profile, !f.security_dir.empty()) + ")";
 }
 
 dds::Security security(const ConsoleFlags& f) { return {f.security_dir, f.identity}; }
@@ -133,6 +133,18 @@ std::string user_or(const std::string& who) {
 
 }  // namespace
 
+// Before a command's writer goes: a recorder (rfdi run --record) reads the injections and the
+// acknowledgements too, and may match later than the service that answered (under DDS Security
+// each match waits for its key exchange). The samples are transient-local, so a reader that
+// matches while the writer lives still gets them: wait, bounded, for that second reader and for
+// every matched reader to acknowledge. Without a recording recorder this costs at most 1 s.
+void let_the_recorder_have_it(dds::Node& node, eprosima::fastdds::dds::DataWriter* w) {
+  std::fflush(stdout);  // the answer first
+  const auto until = Clock::now() + 1s;
+  while (dds::Node::matched(w) < 2 && Clock::now() < until) node.wait(20ms);
+  w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(1, 0));
+}
+
 int inject_fault(const ConsoleFlags& f) {
   FaultSpec fault;
   try {
@@ -183,7 +195,10 @@ int inject_fault(const ConsoleFlags& f) {
           status = 1;
         }
       });
-      if (status >= 0) return status;
+      if (status >= 0) {
+        let_the_recorder_have_it(node, w);
+        return status;
+      }
       if (!sent && dds::Node::matched(w) > 0) {
         w->write(&m);
         sent = true;
@@ -230,6 +245,7 @@ int acknowledge_alert(const ConsoleFlags& f) {
       if (confirmed) {
         std::printf("alert %llu acknowledged by %s\n", static_cast<unsigned long long>(f.id),
                     who.c_str());
+        let_the_recorder_have_it(node, w);
         return 0;
       }
       if (!sent && dds::Node::matched(w) > 0) {

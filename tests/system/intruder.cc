@@ -10,7 +10,9 @@
 //   {"writers": {"rfdi/plant/inject": {"refused": "", "max_matched": 0, "written": 120}, ...},
 //    "readers": {"rfdi/plant/state": {"refused": "", "max_matched": 0, "samples": 0}, ...}}
 // ("refused": the error creating it, "" if it was created; "max_matched": the most remote
-// endpoints it was ever matched with).
+// endpoints it was ever matched with; "samples": those read from writers not its own). Its own
+// participants match one another (its state writer and its state reader, both unsecured or both
+// under its own permissions): neither those matches nor those samples count.
 //   rfdi_intruder DOMAIN PROFILE RATE_HZ [DIR IDENTITY]
 #include <signal.h>
 
@@ -19,9 +21,14 @@
 #include <cstdlib>
 #include <functional>
 #include <memory>
+#include <mutex>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
 
 #include "common/dds/names.h"
 #include "common/dds/node.h"
@@ -39,6 +46,63 @@ namespace profile = rfdi::dds::profile;
 using Writer = eprosima::fastdds::dds::DataWriter;
 using Reader = eprosima::fastdds::dds::DataReader;
 
+// The GUID prefixes of the intruder's own participants, and the endpoints each of its writers and
+// readers is matched with (by the remote endpoint's handle, kept as the listener is told), so that
+// matches between its own endpoints are left out of what it reports.
+class Matches : public eprosima::fastdds::dds::DataWriterListener,
+                public eprosima::fastdds::dds::DataReaderListener {
+ public:
+  using Handle = eprosima::fastrtps::rtps::InstanceHandle_t;
+
+  static void own(const dds::Node& node) {
+    std::lock_guard<std::mutex> lock(mu());
+    own_prefixes().insert(prefix_of(const_cast<dds::Node&>(node).participant()->get_instance_handle()));
+  }
+  static bool is_own(const Handle& h) {
+    std::lock_guard<std::mutex> lock(mu());
+    return own_prefixes().count(prefix_of(h)) != 0;
+  }
+
+  void on_publication_matched(Writer*, const eprosima::fastdds::dds::PublicationMatchedStatus& st) override {
+    update(st.last_subscription_handle, st.current_count_change);
+  }
+  void on_subscription_matched(Reader*, const eprosima::fastdds::dds::SubscriptionMatchedStatus& st) override {
+    update(st.last_publication_handle, st.current_count_change);
+  }
+  // How many endpoints not the intruder's own it is matched with now.
+  int remote() const {
+    std::set<Handle> now;
+    {
+      std::lock_guard<std::mutex> lock(mu());
+      now = matched_;
+    }
+    int n = 0;
+    for (const Handle& h : now) n += is_own(h) ? 0 : 1;
+    return n;
+  }
+
+ private:
+  static std::string prefix_of(const Handle& h) {
+    std::string p(12, '\0');  // a GUID's participant part
+    for (size_t i = 0; i < p.size(); ++i) p[i] = static_cast<char>(h.value[i]);
+    return p;
+  }
+  static std::mutex& mu() {
+    static std::mutex m;
+    return m;
+  }
+  static std::set<std::string>& own_prefixes() {
+    static std::set<std::string> s;
+    return s;
+  }
+  void update(const Handle& h, int change) {
+    std::lock_guard<std::mutex> lock(mu());
+    if (change > 0) matched_.insert(h);
+    if (change < 0) matched_.erase(h);
+  }
+  std::set<Handle> matched_;
+};
+
 struct Args {
   int domain = 0;
   std::string profile;
@@ -48,6 +112,7 @@ struct Args {
 // One writer in a participant of its own, and what became of it.
 struct Attempt {
   std::string topic;
+  std::unique_ptr<Matches> matches = std::make_unique<Matches>();  // outlives the writer
   std::unique_ptr<dds::Node> node;
   Writer* w = nullptr;
   std::function<void(long long)> write;  // the n-th sample
@@ -65,7 +130,9 @@ Attempt attempt(const Args& a, const char* t, const char* prof,
     at.node = std::make_unique<dds::Node>("rfdi-intruder", a.domain, a.profile, dds::Dispatch::wait_set(),
                                           a.security);
     at.w = at.node->writer<PubSub>(t, prof);
+    at.w->set_listener(at.matches.get(), eprosima::fastdds::dds::StatusMask::publication_matched());
     at.node->enable();
+    Matches::own(*at.node);  // once enabled: under DDS Security the GUID is the one its identity adjusts
     at.write = [w = at.w, write](long long n) { write(w, n); };
   } catch (const std::exception& e) {
     at.refused = e.what();
@@ -155,6 +222,7 @@ int run(int argc, char** argv) {
     Reader* r = nullptr;
     int max_matched = 0;
     long long samples = 0;
+    std::shared_ptr<Matches> matches = std::make_shared<Matches>();
   };
   std::vector<Reading> readers = {{topic::kState}, {topic::kAlert}, {topic::kHealth}};
   std::string readers_refused;
@@ -165,7 +233,11 @@ int run(int argc, char** argv) {
     readers[0].r = rnode->reader<msg::JointStatePubSubType>(topic::kState, profile::kStreamReader);
     readers[1].r = rnode->reader<msg::AlertPubSubType>(topic::kAlert, profile::kEventReader);
     readers[2].r = rnode->reader<msg::HeartbeatPubSubType>(topic::kHealth, profile::kHealthReader);
+    for (auto& r : readers) {
+      r.r->set_listener(r.matches.get(), eprosima::fastdds::dds::StatusMask::subscription_matched());
+    }
     rnode->enable();
+    Matches::own(*rnode);
   } catch (const std::exception& e) {
     readers_refused = e.what();
     for (auto& r : readers) r.r = nullptr;
@@ -179,13 +251,17 @@ int run(int argc, char** argv) {
       if (w.w == nullptr) continue;
       w.write(n);
       ++w.written;
-      w.max_matched = std::max(w.max_matched, dds::Node::matched(w.w));
+      w.max_matched = std::max(w.max_matched, w.matches->remote());
     }
     if (rnode) {
-      readers[0].samples += dds::drain(readers[0].r, state, [](const msg::JointState&) {});
-      readers[1].samples += dds::drain(readers[1].r, alert, [](const msg::Alert&) {});
-      readers[2].samples += dds::drain(readers[2].r, beat, [](const msg::Heartbeat&) {});
-      for (auto& r : readers) r.max_matched = std::max(r.max_matched, dds::Node::matched(r.r));
+      // Only what came from a writer not its own.
+      const auto foreign = [](const auto&, const eprosima::fastdds::dds::SampleInfo& info) {
+        return Matches::is_own(info.publication_handle) ? 0 : 1;
+      };
+      dds::drain_info(readers[0].r, state, [&](const auto& m, const auto& i) { readers[0].samples += foreign(m, i); });
+      dds::drain_info(readers[1].r, alert, [&](const auto& m, const auto& i) { readers[1].samples += foreign(m, i); });
+      dds::drain_info(readers[2].r, beat, [&](const auto& m, const auto& i) { readers[2].samples += foreign(m, i); });
+      for (auto& r : readers) r.max_matched = std::max(r.max_matched, r.matches->remote());
     }
     std::this_thread::sleep_for(period);
   }

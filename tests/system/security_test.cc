@@ -13,6 +13,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
@@ -130,17 +131,22 @@ TEST_F(Secured, StrangersDiscoverNothingAndChangeNothing) {
   copy(forger_ca + "/governance.p7s", forged + "/governance.p7s");
   copy(forger_ca + "/observer/permissions.p7s", forged + "/observer/permissions.p7s");
 
-  const pid_t stranger = helper({intruder(), d(), "", "200"}, dir_ + "/stranger.out");
+  // Both find the services as any participant would (secure.xml's discovery: loopback unicast).
+  const pid_t stranger = helper({intruder(), d(), "deploy/dds/secure.xml", "200"}, dir_ + "/stranger.out");
   const pid_t forger = helper({intruder(), d(), "", "200", forged, "observer"}, dir_ + "/forger.out");
   const pid_t run = start_run(secure(scenario_), dir_ + "/run.json");
   ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 8000 steps", 60s)) << slurp(dir_ + "/run.out");
   // The console without credentials finds no one.
-  EXPECT_EQ(wait_for(helper({rfdi_bin(), "inject", "--fault", "joint=1,type=locked", "--domain", d(), "--wait", "2"},
+  EXPECT_EQ(wait_for(helper({rfdi_bin(), "inject", "--fault", "joint=1,type=locked", "--domain", d(), "--wait", "2",
+                             "--profile", "deploy/dds/secure.xml"},
                             dir_ + "/inject.out"),
                      30s),
             1);
   EXPECT_NE(slurp(dir_ + "/inject.out").find("no plant"), std::string::npos) << slurp(dir_ + "/inject.out");
-  EXPECT_EQ(wait_for(helper({rfdi_bin(), "alerts", "--domain", d(), "--wait", "2"}, dir_ + "/alerts.out"), 30s), 1);
+  EXPECT_EQ(wait_for(helper({rfdi_bin(), "alerts", "--domain", d(), "--wait", "2", "--profile", "deploy/dds/secure.xml"},
+                            dir_ + "/alerts.out"),
+                     30s),
+            1);
   ASSERT_EQ(wait_for(run, 300s), 0) << slurp(dir_ + "/run.out");
 
   for (const auto& [who, pid] : {std::pair<std::string, pid_t>{"stranger", stranger}, {"forger", forger}}) {
@@ -222,9 +228,11 @@ TEST_F(Secured, AnIdentityWithoutWriteRightsIsRefused) {
 // is ahead is the configured fault (the lockstep report equals rfdi sim's with it on the command
 // line), the alert it raises is listed and acknowledged.
 TEST_F(Secured, TheOperatorInjectsListsAndAcknowledges) {
-  const std::vector<std::string> base = {"--config", "deploy/scenarios/fault_free.pbtxt", "--duration", "40"};
+  const std::vector<std::string> base = {"--config", "deploy/scenarios/fault_free.pbtxt", "--duration", "20"};
   const std::string fault = "joint=1,type=ramp,onset=9,slope=0.3";
-  const pid_t run = start_run(secure(base), dir_ + "/run.json");
+  std::vector<std::string> recorded = secure(base);
+  recorded.insert(recorded.end(), {"--record", dir_ + "/run.mcap"});
+  const pid_t run = start_run(recorded, dir_ + "/run.json");
   ASSERT_EQ(wait_for(helper({rfdi_bin(), "inject", "--fault", fault, "--domain", d(), "--wait", "30",
                              "--secure", creds_},
                             dir_ + "/inject.out"),
@@ -254,6 +262,19 @@ TEST_F(Secured, TheOperatorInjectsListsAndAcknowledges) {
   b["alerts"][0]["acknowledged"] = true;  // what the operator did, and the simulation cannot
   const Json a = without_run_fields(Json::parse(slurp(dir_ + "/run.json")));
   EXPECT_EQ(a, b) << first_difference(a, b);
+
+  // The recorder's permissions grant every topic: the injection and the acknowledgement are in
+  // the recording, one message each, beside the streams.
+  ASSERT_EQ(wait_for(helper({rfdi_bin(), "mcap-info", "--json", dir_ + "/run.mcap"}, dir_ + "/info.out"), 30s), 0)
+      << slurp(dir_ + "/info.out");
+  const Json info = Json::parse(slurp(dir_ + "/info.out"));
+  EXPECT_TRUE(info["complete"].get<bool>());
+  std::map<std::string, int> count;
+  for (const Json& c : info["channels"]) count[c["topic"]] = c["messages"];
+  EXPECT_EQ(count["rfdi/plant/inject"], 1) << info.dump();
+  EXPECT_EQ(count["rfdi/operator/ack"], 1) << info.dump();
+  EXPECT_EQ(count["rfdi/plant/state"], 20000) << info.dump();
+  EXPECT_GT(count["rfdi/detector/detection"], 0) << info.dump();
 }
 
 // --- credentials that cannot be read -------------------------------------------------------------
