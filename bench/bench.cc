@@ -125,6 +125,30 @@ void BM_ClassifierEvaluate(benchmark::State& state) {
 }
 BENCHMARK(BM_ClassifierEvaluate)->Unit(benchmark::kMicrosecond);
 
+// The classifier's cost per step, amortised: add() every step and evaluate() every
+// classify_period_steps (50) steps, over a full 30 s window of one joint. Items: steps.
+void BM_ClassifierPerStep(benchmark::State& state) {
+  const SupervisorParams sp = default_params().supervisor;
+  Classifier c(1, sp.classifier);
+  c.on_detection(0, 0, 0.0, 0.0);
+  Vec tau(1), z(1), q(1), dq(1);
+  int64_t k = 0;
+  auto add = [&] {
+    tau[0] = std::sin(k * 1e-3);
+    z[0] = 0.5 * tau[0];
+    q[0] = dq[0] = 0.1;
+    c.add(k, tau, z, q, dq);
+    ++k;
+  };
+  while (k < 31000) add();
+  for (auto _ : state) {
+    add();
+    if (k % sp.classify_period_steps == 0) benchmark::DoNotOptimize(c.evaluate(0));
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_ClassifierPerStep);
+
 }  // namespace
 }  // namespace rfdi
 

@@ -16,6 +16,7 @@ rfdi_test(core_test SOURCES unit/classifier_test.cc unit/config_test.cc unit/eva
           LIBS rfdi_config rfdi_sim)
 rfdi_test(no_alloc_test SOURCES unit/no_alloc_test.cc LIBS rfdi_config rfdi_sim)
 rfdi_test(plant_test SOURCES unit/plant_test.cc LIBS rfdi_config rfdi_sim)
+rfdi_test(plant_accuracy_test SOURCES unit/plant_accuracy_test.cc LIBS rfdi_config rfdi_sim)
 rfdi_test(translate_test SOURCES unit/translate_test.cc LIBS rfdi_dds)
 rfdi_test(mcap_test SOURCES unit/mcap_test.cc LIBS rfdi_mcap)
 rfdi_test(sim_recording_test SOURCES unit/sim_recording_test.cc LIBS rfdi_recording rfdi_config)

@@ -43,6 +43,14 @@ class RobotModel {
   void friction(const Vec& dq, Vec& f) const;
   // N(q, q') = C q' + friction + g.
   void nonlinear_effects(const Vec& q, const Vec& dq, Vec& N) const;
+  // M(q) and N(q, q') of a two-joint model at once, in fixed size: the plant's hot path (one
+  // sin/cos pair for both, no run-time sizes). False, with nothing written, for a model that has
+  // no such form; the plant then takes the general path.
+  virtual bool dynamics2(const Eigen::Vector2d& q, const Eigen::Vector2d& dq, Eigen::Matrix2d& M,
+                         Eigen::Vector2d& N) const {
+    (void)q, (void)dq, (void)M, (void)N;
+    return false;
+  }
 
   [[nodiscard]] const Vec& viscous() const { return fd_; }
   [[nodiscard]] const Vec& coulomb() const { return fs_; }
@@ -79,6 +87,8 @@ class Wam2Model final : public RobotModel {
   void coriolis_matrix(const Vec& q, const Vec& dq, Mat& C) const override;
   void mass_matrix_dot(const Vec& q, const Vec& dq, Mat& dM) const override;
   void gravity(const Vec& q, Vec& g) const override;
+  bool dynamics2(const Eigen::Vector2d& q, const Eigen::Vector2d& dq, Eigen::Matrix2d& M,
+                 Eigen::Vector2d& N) const override;
   [[nodiscard]] std::unique_ptr<RobotModel> clone() const override;
 
   [[nodiscard]] const Wam2Params& params() const { return p_; }

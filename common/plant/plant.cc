@@ -22,6 +22,16 @@ void solve_constrained(Mat M, Vec b, const JointMask& held, Vec& x) {
   x = M.llt().solve(b);
 }
 
+// The same for two joints in closed form: M^{-1} = [M11 -M01; -M10 M00] / det M.
+Eigen::Vector2d solve_constrained2(const Eigen::Matrix2d& M, const Eigen::Vector2d& b,
+                                   const JointMask& held) {
+  if (held[0] && held[1]) return Eigen::Vector2d::Zero();
+  if (held[0]) return {0.0, b[1] / M(1, 1)};
+  if (held[1]) return {b[0] / M(0, 0), 0.0};
+  const double inv_det = 1.0 / (M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0));
+  return {(M(1, 1) * b[0] - M(0, 1) * b[1]) * inv_det, (M(0, 0) * b[1] - M(1, 0) * b[0]) * inv_det};
+}
+
 }  // namespace
 
 Plant::Plant(std::unique_ptr<RobotModel> truth, PlantParams params)
@@ -66,6 +76,11 @@ Plant::Plant(std::unique_ptr<RobotModel> truth, PlantParams params)
   a1_ = 2.0 * (K * K - 1.0) * norm;
   a2_ = (1.0 - std::sqrt(2.0) * K + K * K) * norm;
   vx1_ = vx2_ = vy1_ = vy2_ = p_.dq0;  // start the filter in steady state on the true velocity
+  {
+    Eigen::Matrix2d M;
+    Eigen::Vector2d N;
+    fast2_ = n_ == 2 && robot_->dynamics2(Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(), M, N);
+  }
 
   sample_.tau_applied = Vec::Zero(n_);
   truth_.zeta = truth_.zeta_bar = truth_.brake_torque = Vec::Zero(n_);
@@ -74,24 +89,28 @@ Plant::Plant(std::unique_ptr<RobotModel> truth, PlantParams params)
   compute_truth_state();
 }
 
-void Plant::actuator_torque(double t, Vec& tau_act) const {
-  tau_act = tau_cmd_;
-  for (int i = 0; i < n_; ++i) {
-    if (power_off_[i]) {
-      tau_act[i] = 0.0;
-      continue;
-    }
-    const FaultSpec* f = joint_fault_[i];
-    if (f == nullptr) continue;
-    switch (f->type) {
-      case FaultType::kFreeSwinging: tau_act[i] = 0.0; break;
-      case FaultType::kRamp: tau_act[i] = f->slope * (t - f->onset_s); break;
-      case FaultType::kSaturated:
-        tau_act[i] = std::clamp(tau_cmd_[i], -f->tau_max, f->tau_max);
-        break;
-      case FaultType::kLocked: break;  // the actuator works; the joint does not move
-    }
+double Plant::actuator_torque(double t, int i) const {
+  if (power_off_[i]) return 0.0;
+  const FaultSpec* f = joint_fault_[i];
+  if (f == nullptr) return tau_cmd_[i];
+  switch (f->type) {
+    case FaultType::kFreeSwinging: return 0.0;
+    case FaultType::kRamp: return f->slope * (t - f->onset_s);
+    case FaultType::kSaturated: return std::clamp(tau_cmd_[i], -f->tau_max, f->tau_max);
+    case FaultType::kLocked: break;  // the actuator works; the joint does not move
   }
+  return tau_cmd_[i];
+}
+
+void Plant::actuator_torque(double t, Vec& tau_act) const {
+  tau_act.resize(n_);
+  for (int i = 0; i < n_; ++i) tau_act[i] = actuator_torque(t, i);
+}
+
+double Plant::brake_torque(int i, double dq_i) const {
+  return brake_cmd_[i] && !held_[i]
+             ? -std::clamp(p_.brake.damping * dq_i, -p_.brake.max_torque[i], p_.brake.max_torque[i])
+             : 0.0;
 }
 
 void Plant::derivative(double t, const Vec& q, const Vec& dq, Deriv& out) const {
@@ -100,12 +119,7 @@ void Plant::derivative(double t, const Vec& q, const Vec& dq, Deriv& out) const 
   robot_->mass_matrix(q, M);
   robot_->nonlinear_effects(q, dq, N);
   actuator_torque(t, tau_act);
-  for (int i = 0; i < n_; ++i) {
-    out.brake[i] = brake_cmd_[i] && !held_[i]
-                       ? -std::clamp(p_.brake.damping * dq[i], -p_.brake.max_torque[i],
-                                     p_.brake.max_torque[i])
-                       : 0.0;
-  }
+  for (int i = 0; i < n_; ++i) out.brake[i] = brake_torque(i, dq[i]);
   rhs = tau_act + out.brake - N;
   solve_constrained(M, rhs, held_, out.ddq);
   out.dq = dq;
@@ -116,6 +130,31 @@ void Plant::derivative(double t, const Vec& q, const Vec& dq, Deriv& out) const 
   for (int i = 0; i < n_; ++i) {
     if (!held_[i]) continue;
     // Eq. (5): a locked joint's fault is whatever the lock takes; a brake's hold is the brake's.
+    if (locked_[i]) {
+      out.zeta[i] = tau_cmd_[i] - consumed[i];
+    } else {
+      out.brake[i] = consumed[i] - tau_act[i];
+    }
+  }
+}
+
+void Plant::derivative2(double t, const Eigen::Vector2d& q, const Eigen::Vector2d& dq,
+                        Deriv2& out, Eigen::Matrix2d& M) const {
+  Eigen::Vector2d N, tau_act;
+  robot_->dynamics2(q, dq, M, N);
+  for (int i = 0; i < 2; ++i) {
+    tau_act[i] = actuator_torque(t, i);
+    out.brake[i] = brake_torque(i, dq[i]);
+  }
+  out.ddq = solve_constrained2(M, tau_act + out.brake - N, held_);
+  out.dq = dq;
+  out.zeta[0] = tau_cmd_[0] - tau_act[0];
+  out.zeta[1] = tau_cmd_[1] - tau_act[1];
+  if (!held_[0] && !held_[1]) return;
+  const Eigen::Vector2d consumed = M * out.ddq + N;
+  for (int i = 0; i < 2; ++i) {
+    if (!held_[i]) continue;
+    // Eq. (5), as in derivative().
     if (locked_[i]) {
       out.zeta[i] = tau_cmd_[i] - consumed[i];
     } else {
@@ -202,8 +241,23 @@ void Plant::step(const TorqueCommand& cmd) {
   update_holds(false);
 
   const double h = p_.dt / p_.substeps;
-  double t = k_ * p_.dt;
   Vec zeta_sum = Vec::Zero(n_), brake_sum = Vec::Zero(n_);
+  if (fast2_) {
+    integrate2(h, zeta_sum, brake_sum);
+  } else {
+    integrate(h, zeta_sum, brake_sum);
+  }
+  ++k_;
+  truth_.zeta = zeta_sum / (6.0 * p_.substeps);
+  truth_.brake_torque = brake_sum / (6.0 * p_.substeps);
+  sample_.tau_applied = tau_cmd_;
+  for (int i = 0; i < n_; ++i) sample_.braked[i] = brake_cmd_[i];
+  measure(/*first=*/false);
+  compute_truth_state();
+}
+
+void Plant::integrate(double h, Vec& zeta_sum, Vec& brake_sum) {
+  double t = k_ * p_.dt;
   for (int s = 0; s < p_.substeps; ++s) {
     derivative(t, q_, dq_, k1_);
     derivative(t + 0.5 * h, q_ + 0.5 * h * k1_.dq, dq_ + 0.5 * h * k1_.ddq, k2_);
@@ -219,13 +273,35 @@ void Plant::step(const TorqueCommand& cmd) {
     t += h;
     update_holds(true);
   }
-  ++k_;
-  truth_.zeta = zeta_sum / (6.0 * p_.substeps);
-  truth_.brake_torque = brake_sum / (6.0 * p_.substeps);
-  sample_.tau_applied = tau_cmd_;
-  for (int i = 0; i < n_; ++i) sample_.braked[i] = brake_cmd_[i];
-  measure(/*first=*/false);
-  compute_truth_state();
+}
+
+// integrate() for two joints, on fixed-size vectors: the state leaves them only for
+// update_holds(), which may stop a joint.
+void Plant::integrate2(double h, Vec& zeta_sum, Vec& brake_sum) {
+  using V2 = Eigen::Vector2d;
+  double t = k_ * p_.dt;
+  V2 q(q_[0], q_[1]), dq(dq_[0], dq_[1]), zs = V2::Zero(), bs = V2::Zero();
+  Deriv2 a, b, c, d;
+  Eigen::Matrix2d M;
+  for (int s = 0; s < p_.substeps; ++s) {
+    derivative2(t, q, dq, a, M);
+    derivative2(t + 0.5 * h, q + 0.5 * h * a.dq, dq + 0.5 * h * a.ddq, b, M);
+    derivative2(t + 0.5 * h, q + 0.5 * h * b.dq, dq + 0.5 * h * b.ddq, c, M);
+    derivative2(t + h, q + h * c.dq, dq + h * c.ddq, d, M);
+    q += h / 6.0 * (a.dq + 2.0 * b.dq + 2.0 * c.dq + d.dq);
+    dq += h / 6.0 * (a.ddq + 2.0 * b.ddq + 2.0 * c.ddq + d.ddq);
+    zs += a.zeta + 2.0 * b.zeta + 2.0 * c.zeta + d.zeta;
+    bs += a.brake + 2.0 * b.brake + 2.0 * c.brake + d.brake;
+    for (int i = 0; i < 2; ++i) {
+      if (held_[i]) dq[i] = 0.0;  // exact, not merely to integration accuracy
+    }
+    t += h;
+    q_[0] = q[0], q_[1] = q[1], dq_[0] = dq[0], dq_[1] = dq[1];
+    update_holds(true);
+    dq = V2(dq_[0], dq_[1]);
+  }
+  zeta_sum[0] = zs[0], zeta_sum[1] = zs[1];
+  brake_sum[0] = bs[0], brake_sum[1] = bs[1];
 }
 
 void Plant::measure(bool first) {
@@ -265,12 +341,20 @@ void Plant::compute_truth_state() {
   truth_.t = k_ * p_.dt;
   truth_.q = q_;
   truth_.dq = dq_;
-  Deriv d = k1_;
-  derivative(truth_.t, q_, dq_, d);
-  truth_.ddq = d.ddq;
-  Mat M;
-  robot_->mass_matrix(q_, M);
-  truth_.zeta_bar = M.llt().solve(truth_.zeta);
+  if (fast2_) {
+    Deriv2 d;
+    Eigen::Matrix2d M;
+    derivative2(truth_.t, Eigen::Vector2d(q_[0], q_[1]), Eigen::Vector2d(dq_[0], dq_[1]), d, M);
+    truth_.ddq = d.ddq;
+    truth_.zeta_bar = solve_constrained2(M, Eigen::Vector2d(truth_.zeta[0], truth_.zeta[1]), {});
+  } else {
+    Deriv d = k1_;
+    derivative(truth_.t, q_, dq_, d);
+    truth_.ddq = d.ddq;
+    Mat M;
+    robot_->mass_matrix(q_, M);
+    truth_.zeta_bar = M.llt().solve(truth_.zeta);
+  }
   truth_.fault_active = fault_active_;
   truth_.held = held_;
 }

@@ -89,6 +89,17 @@ class Plant {
   };
   void derivative(double t, const Vec& q, const Vec& dq, Deriv& out) const;
   void actuator_torque(double t, Vec& tau_act) const;
+  [[nodiscard]] double actuator_torque(double t, int i) const;
+  [[nodiscard]] double brake_torque(int i, double dq_i) const;
+  // The two-joint fast path (RobotModel::dynamics2): the same RK4 with fixed-size 2x2 algebra
+  // and the constrained mass matrix solved in closed form. Chosen at construction.
+  struct Deriv2 {
+    Eigen::Vector2d dq, ddq, zeta, brake;
+  };
+  void derivative2(double t, const Eigen::Vector2d& q, const Eigen::Vector2d& dq, Deriv2& out,
+                   Eigen::Matrix2d& M) const;
+  void integrate2(double h, Vec& zeta_sum, Vec& brake_sum);
+  void integrate(double h, Vec& zeta_sum, Vec& brake_sum);
   void hold_joint(int i);
   void update_holds(bool after_substep);
   void measure(bool first);
@@ -116,6 +127,7 @@ class Plant {
   PlantTruth truth_;
   // RK4 workspace.
   Deriv k1_, k2_, k3_, k4_;
+  bool fast2_ = false;
 };
 
 }  // namespace rfdi

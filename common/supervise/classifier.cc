@@ -47,6 +47,7 @@ Classifier::Classifier(int dof, ClassifierParams params)
     r.act.resize(capacity_);
     r.dq.resize(capacity_);
     r.q.resize(capacity_);
+    r.sorted.resize(capacity_);
   }
   order_.resize(capacity_);
   abs_tau_.resize(capacity_);
@@ -98,21 +99,194 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
   for (int i = 0; i < n_; ++i) {
     if (start_k_[i] < 0 || k < start_k_[i] || paused_[i]) continue;
     Ring& r = ring_[i];
+    bool turned_over = false;
+    if (r.size == capacity_) {  // the oldest sample leaves the window
+      const int o = r.head;
+      remove_from_sums(i, o, r.size > 1 ? (o + 1) % capacity_ : -1);
+      const SortedSample key{std::abs(r.tau[o]), std::copysign(1.0, r.tau[o]) * r.act[o]};
+      auto* first = r.sorted.data();
+      auto* it = std::lower_bound(first, first + r.size, key.abs_tau,
+                                  [](const SortedSample& x, double v) { return x.abs_tau < v; });
+      while (it->abs_tau != key.abs_tau || it->sa != key.sa) ++it;  // it is there
+      std::move(it + 1, first + r.size, it);
+      r.head = (r.head + 1) % capacity_;
+      --r.size;
+      turned_over = r.head == 0;
+    }
     const int slot = (r.head + r.size) % capacity_;
     r.t[slot] = k * p_.dt;
     r.tau[slot] = tau[i];
     r.act[slot] = tau[i] - zeta_tau[i];
     r.dq[slot] = dq[i];
     r.q[slot] = q[i];
-    if (r.size < capacity_) {
-      ++r.size;
-    } else {
-      r.head = (r.head + 1) % capacity_;
-    }
+    add_to_sums(i, slot, r.size > 0 ? (slot - 1 + capacity_) % capacity_ : -1);
+    // Into the saturation order, after the samples of equal |tau| (a stable sort's order).
+    const SortedSample in{std::abs(r.tau[slot]), std::copysign(1.0, r.tau[slot]) * r.act[slot]};
+    auto* first = r.sorted.data();
+    auto* it = std::upper_bound(first, first + r.size, in.abs_tau,
+                                [](double v, const SortedSample& x) { return v < x.abs_tau; });
+    std::move_backward(it, first + r.size, first + r.size + 1);
+    *it = in;
+    ++r.size;
+    if (turned_over) rebuild_sums(i);
   }
 }
 
+void Classifier::add_to_sums(int joint, int slot, int prev_slot) {
+  const Ring& r = ring_[joint];
+  Sums& s = ring_[joint].sums;
+  const double u = r.t[slot] - t_detection_[joint], a = r.act[slot], tau = r.tau[slot];
+  s.u += u;
+  s.uu += u * u;
+  s.a += a;
+  s.aa += a * a;
+  s.ua += u * a;
+  s.tau += tau;
+  s.tau2 += tau * tau;
+  if (prev_slot < 0) return;
+  const double up = r.t[prev_slot] - t_detection_[joint], ap = r.act[prev_slot];
+  s.lag_aa += a * ap;
+  s.lag_ua += u * ap;
+  s.lag_au += a * up;
+  s.lag_uu += u * up;
+}
+
+void Classifier::remove_from_sums(int joint, int slot, int next_slot) {
+  const Ring& r = ring_[joint];
+  Sums& s = ring_[joint].sums;
+  const double u = r.t[slot] - t_detection_[joint], a = r.act[slot], tau = r.tau[slot];
+  s.u -= u;
+  s.uu -= u * u;
+  s.a -= a;
+  s.aa -= a * a;
+  s.ua -= u * a;
+  s.tau -= tau;
+  s.tau2 -= tau * tau;
+  if (next_slot < 0) return;
+  const double un = r.t[next_slot] - t_detection_[joint], an = r.act[next_slot];
+  s.lag_aa -= an * a;
+  s.lag_ua -= un * a;
+  s.lag_au -= an * u;
+  s.lag_uu -= un * u;
+}
+
+// Exactly the sums of the samples in order, as if they had only ever been added.
+void Classifier::rebuild_sums(int joint) {
+  Ring& r = ring_[joint];
+  r.sums = Sums{};
+  for (int j = 0; j < r.size; ++j) {
+    const int slot = (r.head + j) % capacity_;
+    add_to_sums(joint, slot, j > 0 ? (slot - 1 + capacity_) % capacity_ : -1);
+  }
+}
+
+template <typename F>
+void Classifier::for_each_segment(const Ring& r, F f) const {
+  const int end = r.head + r.size;
+  f(r.head, std::min(end, capacity_));
+  if (end > capacity_) f(0, end - capacity_);
+}
+
+void Classifier::finish_stats(int joint, Stats& st) const {
+  const Ring& r = ring_[joint];
+  const double threshold = st.best_m + p_.abs_tolerance;
+  st.q_min = st.q_max = q_at_detection_[joint];
+  for_each_segment(r, [&](int first, int last) {
+    for (int j = first; j < last; ++j) {
+      const double tau = r.tau[j];
+      const bool above = std::abs(tau) > threshold;
+      st.over += above;
+      st.over_pos += above && tau > 0;
+      st.over_neg += above && tau < 0;
+      st.q_min = std::min(st.q_min, r.q[j]);
+      st.q_max = std::max(st.q_max, r.q[j]);
+      st.max_dq = std::max(st.max_dq, std::abs(r.dq[j]));
+    }
+  });
+}
+
 ClassFit Classifier::evaluate(int joint) {
+  const Ring& r = ring_[joint];
+  ClassFit fit;
+  const int n = r.size;
+  if (n < 2) return fit;
+  const int first = r.head, last = (r.head + n - 1) % capacity_;
+  fit.window_s = r.t[last] - r.t[first];
+  if (fit.window_s + 1e-9 < p_.min_window_s) return fit;
+
+  Stats st;
+  st.n = n;
+  st.window_s = fit.window_s;
+  st.t_end = r.t[last];
+  const Sums& s = r.sums;
+  const double td = t_detection_[joint];
+  st.rms_tau = std::sqrt(s.tau2 / n);
+  st.tau_std = std::sqrt(std::max(0.0, s.tau2 / n - (s.tau / n) * (s.tau / n)));
+  st.rms_free = std::sqrt(std::max(0.0, s.aa) / n);
+  // The line about the means, from the raw sums.
+  const double u_mean = s.u / n;
+  st.act_mean = s.a / n;
+  st.t_mean = td + u_mean;
+  st.stt = std::max(0.0, s.uu - s.u * u_mean);
+  const double sta = s.ua - s.u * st.act_mean;
+  st.b = st.stt > 0 ? sta / st.stt : 0.0;
+  const double saa = std::max(0.0, s.aa - s.a * st.act_mean);
+  st.sres = std::max(0.0, saa - 2 * st.b * sta + st.b * st.b * st.stt);
+  // Lag-1 products of the line's residual e = alpha - b beta (alpha = a - mean, beta = u - mean)
+  // over the n - 1 consecutive pairs; the pairs' sums of a and u are the window's less its
+  // newest (the earlier of each pair) or its oldest (the later) sample.
+  const double a_first = r.act[first], a_last = r.act[last];
+  const double u_first = r.t[first] - td, u_last = r.t[last] - td;
+  const double am = st.act_mean, um = u_mean, m = n - 1;
+  const double a_cur = s.a - a_first, a_prev = s.a - a_last;
+  const double u_cur = s.u - u_first, u_prev = s.u - u_last;
+  const double s_aa = s.lag_aa - am * (a_prev + a_cur) + m * am * am;
+  const double s_ab = s.lag_au - am * u_prev - um * a_cur + m * am * um;
+  const double s_ba = s.lag_ua - um * a_prev - am * u_cur + m * am * um;
+  const double s_bb = s.lag_uu - um * (u_prev + u_cur) + m * um * um;
+  st.lag1 = s_aa - st.b * (s_ab + s_ba) + st.b * st.b * s_bb;
+  // The ray from the detection.
+  st.srr = s.uu;
+  st.g_ray = st.srr > 0 ? s.ua / st.srr : 0.0;
+  st.sres_ray = std::max(0.0, s.aa - 2 * st.g_ray * s.ua + st.g_ray * st.g_ray * s.uu);
+
+  // Saturation over the samples kept sorted by |tau| (see evaluate_batch()); (act - tau)^2 is
+  // (sgn(tau) act - |tau|)^2.
+  const SortedSample* srt = r.sorted.data();
+  double up_sum = 0, up_sq = 0;
+  for (int j = 0; j < n; ++j) {
+    up_sum += srt[j].sa;
+    up_sq += srt[j].sa * srt[j].sa;
+  }
+  double below = 0, best = INFINITY, best_m = 0;
+  for (int j = 0; j <= n; ++j) {
+    const int m_up = n - j;
+    const double lo = j == 0 ? 0.0 : srt[j - 1].abs_tau;
+    const double hi = j == n ? lo : srt[j].abs_tau;
+    // clamp(up_sum / m_up, lo, hi), dividing only when the mean lies inside (seldom).
+    const double mm = m_up == 0            ? lo
+                      : up_sum <= lo * m_up ? lo
+                      : up_sum >= hi * m_up ? hi
+                                            : std::clamp(up_sum / m_up, lo, hi);
+    const double cost = below + up_sq - 2 * mm * up_sum + m_up * mm * mm;
+    if (cost < best) {
+      best = cost;
+      best_m = mm;
+    }
+    if (j == n) break;
+    const double sa = srt[j].sa, d = sa - srt[j].abs_tau;
+    below += d * d;
+    up_sum -= sa;
+    up_sq -= sa * sa;
+  }
+  st.best_cost = best;
+  st.best_m = best_m;
+  finish_stats(joint, st);
+  return decide(joint, st);
+}
+
+// The direct fit: every sum in its own pass over the window, the saturation fit on a sort.
+ClassFit Classifier::evaluate_batch(int joint) {
   ClassFit fit;
   const Ring& r = ring_[joint];
   const int n = r.size;
@@ -121,7 +295,11 @@ ClassFit Classifier::evaluate(int joint) {
   fit.window_s = at(r.t, n - 1) - at(r.t, 0);
   if (fit.window_s + 1e-9 < p_.min_window_s) return fit;
 
-  double s_tau2 = 0, s_act2 = 0, s_tau = 0, max_dq = 0, s_t = 0, s_act = 0;
+  Stats st;
+  st.n = n;
+  st.window_s = fit.window_s;
+  st.t_end = at(r.t, n - 1);
+  double s_tau2 = 0, s_act2 = 0, s_tau = 0, s_t = 0, s_act = 0;
   for (int j = 0; j < n; ++j) {
     const double tau = at(r.tau, j), act = at(r.act, j);
     s_tau += tau;
@@ -129,12 +307,10 @@ ClassFit Classifier::evaluate(int joint) {
     s_act2 += act * act;
     s_t += at(r.t, j);
     s_act += act;
-    max_dq = std::max(max_dq, std::abs(at(r.dq, j)));
   }
-  const double rms_tau = std::sqrt(s_tau2 / n);
-  const double tau_std = std::sqrt(std::max(0.0, s_tau2 / n - (s_tau / n) * (s_tau / n)));
-  fit.tolerance = std::max({p_.abs_tolerance, p_.rel_tolerance * rms_tau, p_.noise_floor[joint]});
-  fit.rms_free = std::sqrt(s_act2 / n);
+  st.rms_tau = std::sqrt(s_tau2 / n);
+  st.tau_std = std::sqrt(std::max(0.0, s_tau2 / n - (s_tau / n) * (s_tau / n)));
+  st.rms_free = std::sqrt(s_act2 / n);
 
   // Ramp: least-squares line act = a + b (t - t_mean).
   const double t_mean = s_t / n, act_mean = s_act / n;
@@ -145,7 +321,7 @@ ClassFit Classifier::evaluate(int joint) {
     sta += dt * (at(r.act, j) - act_mean);
   }
   const double b = stt > 0 ? sta / stt : 0.0;
-  // Residual of the line, and its lag-1 autocorrelation for the effective sample size below.
+  // Residual of the line, and its lag-1 autocorrelation for the effective sample size.
   double sres = 0, lag1 = 0, prev = 0;
   for (int j = 0; j < n; ++j) {
     const double e = at(r.act, j) - act_mean - b * (at(r.t, j) - t_mean);
@@ -153,13 +329,13 @@ ClassFit Classifier::evaluate(int joint) {
     if (j > 0) lag1 += e * prev;
     prev = e;
   }
-  fit.rms_ramp = std::sqrt(sres / n);
-  const double se_b = n > 2 && stt > 0 ? std::sqrt(sres / (n - 2) / stt) : INFINITY;
-  fit.t_stat = se_b > 0 ? std::abs(b) / se_b : INFINITY;
-  fit.slope = b;
-  fit.ramp_start = b != 0 ? t_mean - act_mean / b : 0.0;
-  // The ray through zero at the detection, act = g (t - T_detection): a ramp seen from its start
-  // has one parameter, and its slope is known twice as well as the free line's.
+  st.t_mean = t_mean;
+  st.act_mean = act_mean;
+  st.stt = stt;
+  st.b = b;
+  st.sres = sres;
+  st.lag1 = lag1;
+  // The ray through zero at the detection.
   double srr = 0, sra = 0;
   for (int j = 0; j < n; ++j) {
     const double dt = at(r.t, j) - t_detection_[joint];
@@ -172,29 +348,9 @@ ClassFit Classifier::evaluate(int joint) {
     const double e = at(r.act, j) - g_ray * (at(r.t, j) - t_detection_[joint]);
     sres_ray += e * e;
   }
-  const double se_ray = n > 1 && srr > 0 ? std::sqrt(sres_ray / (n - 1) / srr) : INFINITY;
-  // A ramp starts at zero torque at its onset, which its detection follows closely: the line
-  // must pass near zero by the detection time (within the tolerance, or ramp_max_onset_lead_s
-  // of travel along it).
-  // "Near": within abs_tolerance or three standard errors of the line's value there (the line's
-  // own statistics, not the noise floor: a saturated joint's clamp is often below that floor).
-  const double at_detection = act_mean + b * (t_detection_[joint] - t_mean);
-  const double lead = (t_detection_[joint] - t_mean) / std::max(fit.window_s, 1e-9);
-  const double se_line = std::sqrt(sres / std::max(1, n - 2) / std::max(2.0, n * 0.5)) *
-                         std::sqrt(1.0 + 12.0 * lead * lead);
-  const bool starts_near_zero =
-      std::abs(at_detection) <= std::max(p_.abs_tolerance, 3.0 * se_line) +
-                                    std::min(std::abs(b), p_.ramp_max_slope) *
-                                        p_.ramp_max_onset_lead_s;
-  // A ramp of interest is no steeper than ramp_max_slope: a short window's steep line is a step.
-  const bool line_ok = std::abs(b) <= p_.ramp_max_slope && fit.t_stat >= p_.ramp_min_t_stat &&
-                       std::abs(b) * fit.window_s >= p_.abs_tolerance && starts_near_zero;
-  const double rms_ray = std::sqrt(sres_ray / n);
-  const double t_end = at(r.t, n - 1);
-  const bool ray_ok = std::isfinite(se_ray) && std::abs(g_ray) <= p_.ramp_max_slope &&
-                      std::abs(g_ray) >= p_.ramp_min_t_stat * se_ray &&
-                      std::abs(g_ray) * (t_end - t_detection_[joint]) >= p_.abs_tolerance;
-  const bool ramp_ok = line_ok || ray_ok;
+  st.srr = srr;
+  st.g_ray = g_ray;
+  st.sres_ray = sres_ray;
 
   // Saturation: minimize sum (act - clamp(tau, +-m))^2 over m. With the samples sorted by |tau|,
   // for m between two consecutive |tau| the samples below contribute (act - tau)^2 and those above
@@ -203,8 +359,10 @@ ClassFit Classifier::evaluate(int joint) {
     order_[j] = j;
     abs_tau_[j] = std::abs(at(r.tau, j));
   }
-  std::sort(order_.begin(), order_.begin() + n,
-            [&](int a, int c) { return abs_tau_[a] < abs_tau_[c]; });
+  // Equal |tau| in the order of the window, as evaluate() keeps them.
+  std::sort(order_.begin(), order_.begin() + n, [&](int a, int c) {
+    return abs_tau_[a] < abs_tau_[c] || (abs_tau_[a] == abs_tau_[c] && a < c);
+  });
   double below = 0;  // sum (act - tau)^2 over the lower set
   double up_sum = 0, up_sq = 0;
   for (int j = 0; j < n; ++j) {
@@ -231,17 +389,61 @@ ClassFit Classifier::evaluate(int joint) {
     up_sum -= sa;
     up_sq -= sa * sa;
   }
+  st.best_cost = best;
+  st.best_m = best_m;
+  finish_stats(joint, st);
+  return decide(joint, st);
+}
+
+// Every class's score from the window's statistics, and the candidates (see the header).
+ClassFit Classifier::decide(int joint, const Stats& st) const {
+  ClassFit fit;
+  const int n = st.n;
+  fit.window_s = st.window_s;
+  fit.tolerance =
+      std::max({p_.abs_tolerance, p_.rel_tolerance * st.rms_tau, p_.noise_floor[joint]});
+  fit.rms_free = st.rms_free;
+  const double tau_std = st.tau_std, max_dq = st.max_dq;
+  const double t_mean = st.t_mean, act_mean = st.act_mean, stt = st.stt, b = st.b;
+  const double sres = st.sres, lag1 = st.lag1, srr = st.srr, g_ray = st.g_ray;
+  const double sres_ray = st.sres_ray;
+  fit.rms_ramp = std::sqrt(sres / n);
+  const double se_b = n > 2 && stt > 0 ? std::sqrt(sres / (n - 2) / stt) : INFINITY;
+  fit.t_stat = se_b > 0 ? std::abs(b) / se_b : INFINITY;
+  fit.slope = b;
+  fit.ramp_start = b != 0 ? t_mean - act_mean / b : 0.0;
+  // The ray through zero at the detection, act = g (t - T_detection): a ramp seen from its start
+  // has one parameter, and its slope is known twice as well as the free line's.
+  const double se_ray = n > 1 && srr > 0 ? std::sqrt(sres_ray / (n - 1) / srr) : INFINITY;
+  // A ramp starts at zero torque at its onset, which its detection follows closely: the line
+  // must pass near zero by the detection time (within the tolerance, or ramp_max_onset_lead_s
+  // of travel along it).
+  // "Near": within abs_tolerance or three standard errors of the line's value there (the line's
+  // own statistics, not the noise floor: a saturated joint's clamp is often below that floor).
+  const double at_detection = act_mean + b * (t_detection_[joint] - t_mean);
+  const double lead = (t_detection_[joint] - t_mean) / std::max(fit.window_s, 1e-9);
+  const double se_line = std::sqrt(sres / std::max(1, n - 2) / std::max(2.0, n * 0.5)) *
+                         std::sqrt(1.0 + 12.0 * lead * lead);
+  const bool starts_near_zero =
+      std::abs(at_detection) <= std::max(p_.abs_tolerance, 3.0 * se_line) +
+                                    std::min(std::abs(b), p_.ramp_max_slope) *
+                                        p_.ramp_max_onset_lead_s;
+  // A ramp of interest is no steeper than ramp_max_slope: a short window's steep line is a step.
+  const bool line_ok = std::abs(b) <= p_.ramp_max_slope && fit.t_stat >= p_.ramp_min_t_stat &&
+                       std::abs(b) * fit.window_s >= p_.abs_tolerance && starts_near_zero;
+  const double rms_ray = std::sqrt(sres_ray / n);
+  const double t_end = st.t_end;
+  const bool ray_ok = std::isfinite(se_ray) && std::abs(g_ray) <= p_.ramp_max_slope &&
+                      std::abs(g_ray) >= p_.ramp_min_t_stat * se_ray &&
+                      std::abs(g_ray) * (t_end - t_detection_[joint]) >= p_.abs_tolerance;
+  const bool ramp_ok = line_ok || ray_ok;
+
+  const double best = st.best_cost, best_m = st.best_m;
   fit.rms_saturated = std::sqrt(std::max(0.0, best) / n);
   fit.tau_max = best_m;
   // The clamp shows only where |tau| crosses tau_max in both directions of the torque: held on
   // one side it is a constant torque, which a ramp's early part also is.
-  int over = 0, over_pos = 0, over_neg = 0;
-  for (int j = 0; j < n; ++j) {
-    const bool above = abs_tau_[j] > best_m + p_.abs_tolerance;
-    over += above;
-    over_pos += above && at(r.tau, j) > 0;
-    over_neg += above && at(r.tau, j) < 0;
-  }
+  const int over = st.over, over_pos = st.over_pos, over_neg = st.over_neg;
   const bool sat_ok = best_m > p_.abs_tolerance && over >= p_.saturation_min_fraction * n;
   const double side_min = 0.25 * p_.saturation_min_fraction * n;
   const bool sat_shape = over_pos >= side_min && over_neg >= side_min;
@@ -273,12 +475,7 @@ ClassFit Classifier::evaluate(int joint) {
   fit.bic_saturated = s_sat;
 
   // Locked: the encoder barely moves over the whole window while the command varies.
-  double q_min = q_at_detection_[joint], q_max = q_at_detection_[joint];
-  for (int j = 0; j < n; ++j) {
-    q_min = std::min(q_min, at(r.q, j));
-    q_max = std::max(q_max, at(r.q, j));
-  }
-  fit.travel = q_max - q_min;
+  fit.travel = st.q_max - st.q_min;
   // A joint moving at its detection that then stays still has stopped dead: a free-swinging or
   // ramp joint (no actuator torque at first) coasts on its momentum against friction instead.
   const bool stopped_dead = std::abs(speed_before_stop_[joint]) >= p_.locked_onset_speed[joint];

@@ -37,6 +37,13 @@
 // tie_rank()); `confidence` is its probability.
 //
 // Samples are kept every `decimation` steps in a preallocated ring; evaluate() allocates nothing.
+// The fits are incremental: add() keeps the window's running sums (the line, the ray and the
+// residuals' lag-1 products, expanded into sums of raw products) and its samples sorted by |tau|
+// for the saturation fit, so evaluate() costs one pass over the sorted samples instead of sorts
+// and passes per fit. The sums are recomputed from the samples each time the ring turns over, so
+// the rounding of the running subtractions never builds up. evaluate_batch() is the direct fit
+// the incremental one is checked against (tests/unit/classifier_test.cc): the same results to
+// rounding.
 #pragma once
 
 #include <array>
@@ -138,6 +145,8 @@ class Classifier {
   static constexpr int kHistory = 64;  // decimated samples of every joint's position
   // Tests every class on joint i's window. No allocation.
   [[nodiscard]] ClassFit evaluate(int joint);
+  // The same from a direct pass over the window per fit (the reference for evaluate()).
+  [[nodiscard]] ClassFit evaluate_batch(int joint);
   [[nodiscard]] bool armed(int joint) const { return start_k_[joint] >= 0; }
   // Samples of joint i are not taken while it is paused (braked: its signature then shows the
   // brake, not the actuator), and resume `settle_s` after resume(). The window keeps its samples.
@@ -148,10 +157,41 @@ class Classifier {
   [[nodiscard]] int64_t first_evaluation_step() const;
 
  private:
+  // Running sums over the window, u = t - t_detection, a = tau - zeta_tau (the delivered torque).
+  // lag_*: over consecutive samples (j - 1, j): a_j a_{j-1}, u_j a_{j-1}, a_j u_{j-1}, u_j u_{j-1}.
+  struct Sums {
+    double u = 0, uu = 0, a = 0, aa = 0, ua = 0, tau = 0, tau2 = 0;
+    double lag_aa = 0, lag_ua = 0, lag_au = 0, lag_uu = 0;
+  };
+  // A sample in the saturation fit's order: |tau| and sgn(tau) a.
+  struct SortedSample {
+    double abs_tau, sa;
+  };
   struct Ring {
     std::vector<double> t, tau, act, dq, q;
     int head = 0, size = 0;
+    Sums sums;
+    std::vector<SortedSample> sorted;  // the window's samples by |tau|, size entries
   };
+  // What evaluate() decides from, by either fit.
+  struct Stats {
+    int n = 0;
+    double window_s = 0, t_end = 0, rms_tau = 0, tau_std = 0, rms_free = 0, max_dq = 0;
+    double t_mean = 0, act_mean = 0, stt = 0, b = 0, sres = 0, lag1 = 0;
+    double srr = 0, g_ray = 0, sres_ray = 0;
+    double best_cost = 0, best_m = 0;
+    int over = 0, over_pos = 0, over_neg = 0;
+    double q_min = 0, q_max = 0;
+  };
+  [[nodiscard]] ClassFit decide(int joint, const Stats& st) const;
+  void add_to_sums(int joint, int slot, int prev_slot);
+  void remove_from_sums(int joint, int slot, int next_slot);
+  void rebuild_sums(int joint);
+  // Over the window's samples in order, as (first, last) index ranges of the ring's arrays.
+  template <typename F>
+  void for_each_segment(const Ring& r, F f) const;
+  // The counts above best_m + abs_tolerance, the travel and the top speed (one pass).
+  void finish_stats(int joint, Stats& st) const;
   ClassifierParams p_;
   int n_, capacity_;
   std::vector<Ring> ring_;

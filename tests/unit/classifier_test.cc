@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <tuple>
 
 #include "common/config/config.h"
 #include "common/supervise/classifier.h"
@@ -142,6 +143,73 @@ TEST(Candidates, AJointThatStopsDeadIsLocked) {
   const ClassFit f = c.evaluate(0);
   EXPECT_EQ(f.cls, FaultClass::kLocked);
   EXPECT_DOUBLE_EQ(p(f, FaultClass::kFreeSwinging), 0.0);
+}
+
+// The incremental fit (running sums, samples kept sorted) against the direct one, evaluate_batch():
+// the same class, probabilities and estimates to rounding, on every kind of signature, over
+// windows that slide past the 30 s ring (its sums then come from additions and removals, rebuilt
+// each time the ring turns over), with pauses, repeated torques (ties of |tau|) and zero torque.
+TEST(Incremental, EqualsTheBatchFitToRounding) {
+  struct Case {
+    const char* name;
+    double (*act)(double t, double tau);
+    double noise;
+  };
+  const Case cases[] = {
+      {"free", [](double, double) { return 0.0; }, 0.05},
+      {"ramp", [](double t, double) { return 0.05 * (t - 1.0); }, 0.05},
+      {"saturated", [](double, double tau) { return std::clamp(tau, -1.2, 1.2); }, 0.05},
+      {"offset", [](double, double) { return 0.7; }, 0.3},
+      {"exact", [](double, double tau) { return tau; }, 0.0},
+  };
+  // Relative 1e-7, or 1e-6 absolute (N*m for the residuals: an exact fit's residual is rounding,
+  // ~1e-7 N*m, summed in another order).
+  auto close = [](double a, double b) {
+    return a == b || std::abs(a - b) <= 1e-6 + 1e-7 * std::max(std::abs(a), std::abs(b));
+  };
+  for (const Case& cs : cases) {
+    SCOPED_TRACE(cs.name);
+    Classifier c(1, defaults());
+    std::mt19937 rng(7);
+    std::normal_distribution<double> noise(0, 1);
+    Vec tau(1), z(1), q(1), dq(1);
+    int compared = 0;
+    for (int64_t k = 0; k < 75000; ++k) {
+      const double t = k * 1e-3;
+      // Quantized torque (ties of |tau|), zero for a while, and both signs.
+      tau[0] = k >= 40000 && k < 41000 ? 0.0 : std::round(30 * 3.0 * std::sin(2 * t)) / 30;
+      z[0] = tau[0] - cs.act(t, tau[0]) - cs.noise * noise(rng);
+      q[0] = 0.5 * std::sin(t);
+      dq[0] = 0.5 * std::cos(t);
+      if (k == 1000) c.on_detection(0, k, q[0], dq[0]);
+      if (k == 50000) c.pause(0);
+      if (k == 52000) c.resume(0, k);
+      c.add(k, tau, z, q, dq);
+      if (k % 997 != 0 || !c.armed(0)) continue;
+      const ClassFit a = c.evaluate(0), b = c.evaluate_batch(0);
+      ASSERT_EQ(a.cls, b.cls) << "step " << k;
+      if (a.cls == FaultClass::kNone) continue;
+      ++compared;
+      for (FaultClass f : kFaultClasses) {
+        EXPECT_NEAR(p(a, f), p(b, f), 1e-9) << "step " << k << " " << fault_class_name(f);
+      }
+      for (auto [x, y, what] : {std::tuple{a.slope, b.slope, "slope"},
+                                {a.ramp_start, b.ramp_start, "ramp_start"},
+                                {a.tau_max, b.tau_max, "tau_max"},
+                                {a.rms_free, b.rms_free, "rms_free"},
+                                {a.rms_ramp, b.rms_ramp, "rms_ramp"},
+                                {a.rms_saturated, b.rms_saturated, "rms_saturated"},
+                                {a.t_stat, b.t_stat, "t_stat"},
+                                {a.n_eff, b.n_eff, "n_eff"},
+                                {a.bic_free, b.bic_free, "bic_free"},
+                                {a.bic_ramp, b.bic_ramp, "bic_ramp"},
+                                {a.bic_saturated, b.bic_saturated, "bic_saturated"},
+                                {a.travel, b.travel, "travel"}}) {
+        EXPECT_TRUE(close(x, y)) << "step " << k << " " << what << ": " << x << " vs " << y;
+      }
+    }
+    EXPECT_GT(compared, 60);
+  }
 }
 
 }  // namespace

@@ -1,0 +1,93 @@
+// The plant's integrator against a fine-step reference: the scenarios' own command sequences
+// (recorded from a closed-loop run, faults, brakes and power cuts included) replayed open loop
+// into the plant as configured and into the same plant integrated by RK4 at 1/100 of the control
+// step (dt / 100 = 10 us, 25 times finer than the configured sub-step), whose own error is
+// ~(1/25)^4 of the configured one. The bound, over every step of each scenario (the errors
+// measured with RK4 at 4 sub-steps, 2 vCPU EPYC, are in the comments):
+//   without brakes (the seed's scenarios, a lock): position 5e-9 rad (measured 6.6e-10), a
+//     7000th of one encoder count 2 pi / (4096 * 42) = 3.7e-5 rad; velocity 1e-6 rad/s
+//     (1.5e-7); the step-averaged fault torque 1e-5 N*m (2e-7, at the lock's impulse);
+//   with brakes (accommodation): a brake holds its joint at the end of the first sub-step that
+//     finds it slower than hold_speed, so the hold comes up to one sub-step apart from the
+//     reference's: position 1e-6 rad (3.3e-7), velocity 3e-6 rad/s (7.5e-7), the step-averaged
+//     brake torque of that step 0.05 N*m (0.016).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "common/config/config.h"
+#include "common/sim/simulation.h"
+
+namespace rfdi {
+namespace {
+
+constexpr int kReferenceSubsteps = 100;
+
+struct Bound {
+  const char* scenario;
+  double q, dq, torque;  // rad, rad/s, N*m
+};
+constexpr Bound kBounds[] = {
+    {"fault_free", 5e-9, 1e-6, 1e-5},    {"paper_free_swinging", 5e-9, 1e-6, 1e-5},
+    {"paper_ramp", 5e-9, 1e-6, 1e-5},    {"paper_saturated", 5e-9, 1e-6, 1e-5},
+    {"locked_joint", 5e-9, 1e-6, 1e-5},  {"accommodation", 1e-6, 3e-6, 0.05},
+};
+
+SystemParams scenario(const std::string& name) {
+  ConfigBuilder b;
+  b.add_file("deploy/scenarios/" + name + ".pbtxt");
+  return b.build();
+}
+
+std::vector<TorqueCommand> commands_of(const SystemParams& p) {
+  std::vector<TorqueCommand> out;
+  out.reserve(p.steps);
+  Simulation sim(p);
+  sim.run([&](const StepView& v) { out.push_back(v.command); });
+  return out;
+}
+
+struct Errors {
+  double q = 0, dq = 0, torque = 0;
+};
+
+Errors replay(const SystemParams& p, const std::vector<TorqueCommand>& cmds) {
+  Plant plant(make_plant_robot(p), p.plant);
+  PlantParams fine_params = p.plant;
+  fine_params.substeps = kReferenceSubsteps;
+  Plant fine(make_plant_robot(p), fine_params);
+  Errors e;
+  for (const TorqueCommand& c : cmds) {
+    plant.step(c);
+    fine.step(c);
+    const PlantTruth& a = plant.truth();
+    const PlantTruth& b = fine.truth();
+    e.q = std::max(e.q, (a.q - b.q).cwiseAbs().maxCoeff());
+    e.dq = std::max(e.dq, (a.dq - b.dq).cwiseAbs().maxCoeff());
+    e.torque = std::max({e.torque, (a.zeta - b.zeta).cwiseAbs().maxCoeff(),
+                         (a.brake_torque - b.brake_torque).cwiseAbs().maxCoeff()});
+  }
+  return e;
+}
+
+TEST(PlantAccuracy, EveryScenarioStaysWithinTheBoundOfTheFineStepReference) {
+  for (const Bound& bound : kBounds) {
+    const std::string name = bound.scenario;
+    SCOPED_TRACE(name);
+    const SystemParams p = scenario(name);
+    ASSERT_LT(p.plant.substeps, kReferenceSubsteps);
+    const Errors e = replay(p, commands_of(p));
+    std::printf("%-20s max |q - q_ref| %.3g rad, |dq - dq_ref| %.3g rad/s, torque %.3g N*m\n",
+                name.c_str(), e.q, e.dq, e.torque);
+    EXPECT_LE(e.q, bound.q);
+    EXPECT_LE(e.dq, bound.dq);
+    EXPECT_LE(e.torque, bound.torque);
+  }
+}
+
+}  // namespace
+}  // namespace rfdi
