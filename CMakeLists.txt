@@ -68,7 +68,8 @@ protobuf_generate(TARGET rfdi_config LANGUAGE cpp IMPORT_DIRS ${CMAKE_SOURCE_DIR
 target_include_directories(rfdi_config PUBLIC ${CMAKE_BINARY_DIR})
 target_link_libraries(rfdi_config PUBLIC protobuf::libprotobuf rfdi_plant rfdi_supervise)
 
-add_library(rfdi_sim common/sim/simulation.cc common/sim/evaluator.cc)
+add_library(rfdi_sim common/sim/simulation.cc common/sim/evaluator.cc common/sim/estimators.cc
+            common/sim/replay.cc common/sim/calibrate.cc)
 target_link_libraries(rfdi_sim PUBLIC rfdi_plant rfdi_control rfdi_fdi rfdi_supervise)
 
 add_library(rfdi_report common/report/report.cc common/report/trace.cc)
@@ -140,6 +141,7 @@ add_custom_target(rfdi_version_info
           -P ${CMAKE_SOURCE_DIR}/cmake/version_info.cmake
   BYPRODUCTS ${VERSION_CC})
 add_library(rfdi_recording common/record/recording.cc common/record/sim_recording.cc
+            common/record/replay_reader.cc
             ${IDL_TEXT_CC} ${VERSION_CC})
 add_dependencies(rfdi_recording rfdi_version_info)
 target_link_libraries(rfdi_recording PUBLIC rfdi_mcap rfdi_dds rfdi_sim rfdi_config)
@@ -166,7 +168,8 @@ rfdi_service_exe(recorder SOURCES services/recorder/main.cc LIBS rfdi_sim rfdi_r
 add_library(rfdi_shm services/rfdi/shm.cc)
 add_executable(rfdi services/rfdi/main.cc services/rfdi/summary.cc services/rfdi/run.cc
                services/rfdi/console.cc services/rfdi/inspect.cc services/rfdi/sweep.cc
-               services/rfdi/recording.cc)
+               services/rfdi/recording.cc services/rfdi/figures.cc services/rfdi/replay.cc
+               services/rfdi/calibrate.cc)
 target_link_libraries(rfdi PRIVATE rfdi_service rfdi_shm rfdi_sim rfdi_report rfdi_sweep
                       rfdi_recording)
 set_source_files_properties(services/rfdi/sweep.cc PROPERTIES

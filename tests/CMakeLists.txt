@@ -27,6 +27,15 @@ rfdi_test(sweep_test SOURCES scenario/sweep_test.cc LIBS rfdi_sweep)
 rfdi_test(cli_test SOURCES cli/cli_test.cc LIBS)
 add_dependencies(cli_test rfdi)
 
+# rfdi replay against rfdi sim's reports and fresh runs; rfdi calibrate against rfdi sim's traces.
+rfdi_test(replay_test SOURCES cli/replay_test.cc LIBS rfdi_mcap)
+add_dependencies(replay_test rfdi)
+rfdi_test(calibrate_test SOURCES cli/calibrate_test.cc LIBS)
+add_dependencies(calibrate_test rfdi)
+# rfdi figures on a short recording; the SVGs and index.html parsed by TinyXML-2 (Fast DDS's own).
+find_package(tinyxml2 CONFIG REQUIRED)
+rfdi_test(figures_test SOURCES cli/figures_test.cc LIBS tinyxml2::tinyxml2 nlohmann_json::nlohmann_json)
+add_dependencies(figures_test rfdi)
 # The distributed system: real processes over real Fast DDS, one test at a time.
 add_executable(rfdi_rogue system/rogue.cc)
 target_link_libraries(rfdi_rogue PRIVATE rfdi_dds)

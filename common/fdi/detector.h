@@ -63,6 +63,10 @@ class Detector {
   [[nodiscard]] const DetectorParams& params() const { return p_; }
   // Gaps in the samples so far (each restarted the filter).
   [[nodiscard]] int64_t gaps() const { return gaps_; }
+  // Whether joint i's detection was suspended at the last sample (braked, or its filter still
+  // forgetting the brake): its residual there says nothing about a fault (rfdi calibrate leaves
+  // such samples out).
+  [[nodiscard]] bool suspended(int i) const { return started_ && r_.k <= quiet_until_[i]; }
 
  private:
   void smooth_input(const JointSample& s, const Mat& M, Vec& out) const;

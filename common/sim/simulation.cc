@@ -17,13 +17,11 @@ std::unique_ptr<RobotModel> make_plant_robot(const SystemParams& p) {
 }
 
 Simulation::Simulation(const SystemParams& params)
-    : p_(params), schedule_(p_.supervisor.latency_steps), eval_(p_) {
+    : p_(params), eval_(p_) {
   model_ = make_estimator_model(p_);
   plant_ = std::make_unique<Plant>(make_plant_robot(p_), p_.plant);
   controller_ = std::make_unique<Controller>(*model_, p_.controller);
-  detector_ = std::make_unique<Detector>(*model_, p_.detector);
-  identifier_ = std::make_unique<IdentifierStage>(*model_, p_.identifier, p_.identifier_always_on);
-  supervisor_ = std::make_unique<Supervisor>(*model_, p_.supervisor);
+  est_ = std::make_unique<Estimators>(*model_, p_);
 }
 
 bool Simulation::step() { return step_impl(nullptr); }
@@ -37,21 +35,20 @@ void Simulation::run(const std::function<void(const StepView&)>& on_step) {
 bool Simulation::step_impl(const std::function<void(const StepView&)>* on_step) {
   if (k_ >= p_.steps) return false;
   const JointSample& s = plant_->sample();
-  const DetectorResult& det = detector_->step(s);
-  const Signature& sig = identifier_->step(s, det);
-  const SupervisorStep& sup = supervisor_->step(s, det, sig);
-  if (sup.command) (void)schedule_.add(++issued_, *sup.command);
   // Commands take effect at their declared step, as the controller service applies them (in
   // lockstep it waits for the supervisor to have processed step k - L, so it knows exactly these).
-  schedule_.apply_due(s.k, [&](uint32_t, const AccommodationCommand& c) { controller_->set_accommodation(c); });
+  est_->step(s, [&](const AccommodationCommand& c) { controller_->set_accommodation(c); });
+  const DetectorResult& det = est_->detection();
+  const Signature& sig = est_->signature();
+  const SupervisorStep& sup = est_->supervised();
   TorqueCommand& cmd = cmd_;
   cmd = controller_->step(s);
   // In one process every command arrives: the watchdog never trips, but the rule is the plant's.
   if (watchdog_.step(true, s.k)) watchdog_.enforce(cmd, plant_->dof());
-  eval_.add(s, plant_->truth(), controller_->reference(), det, sig, supervisor_->responses(),
+  eval_.add(s, plant_->truth(), controller_->reference(), det, sig, est_->supervisor().responses(),
             controller_->accommodation());
   if (on_step != nullptr) {
-    (*on_step)(StepView{s, plant_->truth(), cmd, det, sig, *supervisor_, sup});
+    (*on_step)(StepView{s, plant_->truth(), cmd, det, sig, est_->supervisor(), sup});
   }
   plant_->step(cmd);
   ++k_;

@@ -1,6 +1,7 @@
 // A whole scenario in one process (mode "sim"): plant, controller, detector, identifier and
 // supervisor stepped in the order the distributed system runs them, with the supervisor's
-// commands taking effect at their declared step k + L. Deterministic for a given SystemParams.
+// commands taking effect at their declared step k + L (the estimator side: estimators.h, which
+// `rfdi replay` feeds from a recording). Deterministic for a given SystemParams.
 #pragma once
 
 #include <functional>
@@ -9,6 +10,7 @@
 
 #include "common/config/system_params.h"
 #include "common/rules/command_schedule.h"
+#include "common/sim/estimators.h"
 #include "common/sim/evaluator.h"
 
 namespace rfdi {
@@ -41,10 +43,11 @@ class Simulation {
   [[nodiscard]] int64_t steps_done() const { return k_; }
   [[nodiscard]] const SystemParams& params() const { return p_; }
   [[nodiscard]] const Evaluator& evaluator() const { return eval_; }
-  [[nodiscard]] const Supervisor& supervisor() const { return *supervisor_; }
+  [[nodiscard]] const Supervisor& supervisor() const { return est_->supervisor(); }
   [[nodiscard]] const Plant& plant() const { return *plant_; }
   [[nodiscard]] const Controller& controller() const { return *controller_; }
-  [[nodiscard]] const Identifier& identifier() const { return identifier_->identifier(); }
+  [[nodiscard]] const Identifier& identifier() const { return est_->identifier(); }
+  [[nodiscard]] const Estimators& estimators() const { return *est_; }
 
  private:
   bool step_impl(const std::function<void(const StepView&)>* on_step);
@@ -53,11 +56,7 @@ class Simulation {
   std::unique_ptr<RobotModel> model_;
   std::unique_ptr<Plant> plant_;
   std::unique_ptr<Controller> controller_;
-  std::unique_ptr<Detector> detector_;
-  std::unique_ptr<IdentifierStage> identifier_;
-  std::unique_ptr<Supervisor> supervisor_;
-  CommandSchedule schedule_;
-  uint32_t issued_ = 0;
+  std::unique_ptr<Estimators> est_;
   CommandWatchdog watchdog_{1};
   TorqueCommand cmd_;
   Evaluator eval_;

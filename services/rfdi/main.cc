@@ -21,8 +21,11 @@
 #include "common/report/trace.h"
 #include "services/common/service.h"
 #include "services/rfdi/console.h"
+#include "services/rfdi/figures.h"
 #include "services/rfdi/recording.h"
 #include "services/rfdi/inspect.h"
+#include "services/rfdi/replay.h"
+#include "services/rfdi/calibrate.h"
 #include "services/rfdi/run.h"
 #include "services/rfdi/sweep.h"
 
@@ -150,12 +153,18 @@ int main(int argc, char** argv) {
 
   rfdi::McapInfoFlags mf;
   auto* mcap_info = rfdi::add_mcap_info_command(app, mf);
+  rfdi::FiguresFlags ff;
+  auto* figures = rfdi::add_figures_command(app, ff);
 
   std::vector<std::string> summary_reports;
   auto* summary = app.add_subcommand("summary", "Print a table of detection and identification results");
   summary->add_option("reports", summary_reports, "Report files (JSON)")->required();
   rfdi::SweepFlags wf;
   auto* sweep = rfdi::add_sweep_command(app, wf);
+  rfdi::ReplayFlags rpf;
+  auto* replay = rfdi::add_replay_command(app, rpf);
+  rfdi::CalibrateFlags cbf;
+  auto* calibrate = rfdi::add_calibrate_command(app, cbf);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -174,6 +183,9 @@ int main(int argc, char** argv) {
   if (inspect.top->parsed()) return rfdi::show_top(inf);
   if (summary->parsed()) return rfdi::print_summary(summary_reports);
   if (mcap_info->parsed()) return rfdi::mcap_info(mf);
+  if (figures->parsed()) return rfdi::draw_figures(ff);
   if (sweep->parsed()) return rfdi::run_sweep(wf, argc, argv);
+  if (replay->parsed()) return rfdi::replay_recording(rpf);
+  if (calibrate->parsed()) return rfdi::run_calibrate(cbf);
   return 2;
 }
