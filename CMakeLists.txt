@@ -146,8 +146,12 @@ add_library(rfdi_recording common/record/recording.cc common/record/sim_recordin
 add_dependencies(rfdi_recording rfdi_version_info)
 target_link_libraries(rfdi_recording PUBLIC rfdi_mcap rfdi_dds rfdi_sim rfdi_config)
 
+# The realtime scheduling of the loop's processes (SCHED_FIFO, mlockall, affinity).
+add_library(rfdi_realtime common/util/realtime.cc)
+target_link_libraries(rfdi_realtime PUBLIC rfdi_config)
+
 add_library(rfdi_service services/common/service.cc services/common/log.cc)
-target_link_libraries(rfdi_service PUBLIC rfdi_config rfdi_dds spdlog::spdlog CLI11::CLI11
+target_link_libraries(rfdi_service PUBLIC rfdi_config rfdi_dds rfdi_realtime spdlog::spdlog CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 target_compile_definitions(rfdi_service PRIVATE RFDI_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 

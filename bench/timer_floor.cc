@@ -5,7 +5,12 @@
 //      in a virtual machine, the hypervisor had its CPU).
 // A wake-up later than 1 ms, or a gap longer than 1 ms, is a deadline the plant's loop would
 // miss whatever the rest of the system did.
-//   rfdi_timer_floor [--seconds S]
+// With --fifo PRIO (and --lock-memory) the sleeping loop runs as the plant and the controller do
+// in realtime mode (realtime { } of the configuration, common/util/realtime.h), so the floor and
+// the system are measured under the same scheduling. The spinning thread always runs in the
+// normal class: spinning at SCHED_FIFO would take a whole CPU from everything else.
+//   rfdi_timer_floor [--seconds S] [--fifo PRIO] [--lock-memory]
+#include <sched.h>
 #include <time.h>
 
 #include <CLI/CLI.hpp>
@@ -13,6 +18,8 @@
 #include <cstdint>
 #include <cstdio>
 #include <vector>
+
+#include "common/util/realtime.h"
 
 namespace {
 
@@ -62,8 +69,22 @@ int main(int argc, char** argv) {
   CLI::App app{"How late a 1 kHz loop runs on this machine without DDS"};
   double seconds = 60;
   app.add_option("--seconds", seconds, "Length of each measurement")->check(CLI::PositiveNumber);
+  int fifo = 0;
+  bool lock_memory = false;
+  app.add_option("--fifo", fifo, "Run the sleeping loop at SCHED_FIFO with this priority")
+      ->check(CLI::Range(1, 98));
+  app.add_flag("--lock-memory", lock_memory, "mlockall before the sleeping loop");
   CLI11_PARSE(app, argc, argv);
+  rfdi::RealtimeParams rt;
+  rt.fifo = fifo > 0;
+  rt.priority = fifo;
+  rt.lock_memory = lock_memory;
+  const rfdi::RealtimeOutcome o = rfdi::apply_realtime(rt);
+  for (const auto& r : o.refused) std::fprintf(stderr, "rfdi_timer_floor: not permitted: %s\n", r.c_str());
+  std::printf("scheduling: %s\n", o.describe().c_str());
   sleeper(seconds);
+  const sched_param normal{};
+  sched_setscheduler(0, SCHED_OTHER, &normal);
   spinner(seconds);
   return 0;
 }

@@ -5,7 +5,7 @@
 #      through a wait set and in the receive thread (as the controller does);
 #   3. the lockstep step period of the whole system (p50/p99) and its ratio to those round trips;
 #   4. what the machine allows a 1 kHz loop without DDS (rfdi_timer_floor: a sleeping loop's late
-#      wake-ups, a spinning thread's gaps);
+#      wake-ups under the loop's own scheduling and in the normal class, a spinning thread's gaps);
 #   5. 60 s of realtime at 1 kHz: step period (jitter) and missed deadlines.
 # Options: --quick (shorter runs), --core-only. Uses DDS domain 230 (RFDI_BENCH_DOMAIN).
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
@@ -37,10 +37,17 @@ echo "== lockstep, whole system, ${LOCK_S} s scenario"
   --report "$OUT/lockstep.json" 2> "$OUT/lockstep.err" || { cat "$OUT/lockstep.err"; exit 1; }
 RT_S=$((QUICK ? 15 : 60))
 echo "== the machine's own floor for a 1 kHz loop, no DDS, ${RT_S} s each"
-"$BUILD/bench/rfdi_timer_floor" --seconds "$RT_S" | tee "$OUT/floor.txt"
+# At SCHED_FIFO 80 with memory locked (what realtime { } of the defaults gives every service)
+# and in the normal class (what the second realtime run below, policy "other", gives them).
+"$BUILD/bench/rfdi_timer_floor" --seconds "$RT_S" --fifo 80 --lock-memory | tee "$OUT/floor.txt"
+"$BUILD/bench/rfdi_timer_floor" --seconds "$RT_S" | tee "$OUT/floor_normal.txt"
 echo "== realtime at 1 kHz, whole system, ${RT_S} s"
 "$BUILD/rfdi" run --mode realtime --duration "$RT_S" --domain "$DOMAIN" --run-dir "$OUT/realtime" \
   --report "$OUT/realtime.json" 2> "$OUT/realtime.err" || { cat "$OUT/realtime.err"; exit 1; }
+echo "== realtime at 1 kHz, every service in the normal class (realtime.policy=other), ${RT_S} s"
+"$BUILD/rfdi" run --mode realtime --duration "$RT_S" --domain "$DOMAIN" --run-dir "$OUT/realtime_other" \
+  --report "$OUT/realtime_other.json" --set realtime.policy=other --set realtime.lock_memory=false \
+  2> "$OUT/realtime_other.err" || { cat "$OUT/realtime_other.err"; exit 1; }
 
 python3 - "$OUT" <<'PY'
 import json, sys
@@ -66,8 +73,16 @@ steps = json.load(open(out + "/realtime.json"))["steps"]
 print(f"realtime step period      p50 {r['p50']:8.1f} us   p99 {r['p99']:8.1f} us   max {r['max']:.1f} us")
 print(f"realtime deadline misses  {rt['deadline_misses']} of {steps} steps"
       f" ({100.0 * rt['deadline_misses'] / steps:.2f} %)   (target 0)")
-for line in open(out + "/floor.txt"):
-    print("machine floor: " + line.strip())
+for line in open(out + "/realtime/plant.log"):
+    if "realtime scheduling:" in line or "realtime: not permitted" in line:
+        print("  (the run above: " + json.loads(line)["msg"] + ")")
+for name, label in (("floor.txt", "machine floor (SCHED_FIFO 80)"), ("floor_normal.txt", "machine floor (normal class)")):
+    for line in open(out + "/" + name):
+        print(label + ": " + line.strip())
+f = json.load(open(out + "/realtime_other.json"))
+ft = f["timing"]
+print(f"realtime, normal class    p50 {ft['step_period_us']['p50']:8.1f} us   p99 {ft['step_period_us']['p99']:8.1f} us   "
+      f"max {ft['step_period_us']['max']:.1f} us; deadline misses {ft['deadline_misses']} of {f['steps']} steps")
 def cpu_per_step(name, steps):
     for line in open(out + "/" + name):
         if "CPU time (s):" in line:

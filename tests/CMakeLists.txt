@@ -22,11 +22,11 @@ rfdi_test(mcap_test SOURCES unit/mcap_test.cc LIBS rfdi_mcap)
 rfdi_test(sim_recording_test SOURCES unit/sim_recording_test.cc LIBS rfdi_recording rfdi_config)
 rfdi_test(rules_test SOURCES unit/rules_test.cc LIBS rfdi_dds rfdi_config rfdi_sim)
 rfdi_test(node_test SOURCES unit/node_test.cc LIBS rfdi_dds)
+rfdi_test(realtime_test SOURCES unit/realtime_test.cc LIBS rfdi_realtime rfdi_config)
 rfdi_test(scenario_test SOURCES scenario/scenario_test.cc LIBS rfdi_config rfdi_sim rfdi_report)
 rfdi_test(sweep_test SOURCES scenario/sweep_test.cc LIBS rfdi_sweep)
 rfdi_test(cli_test SOURCES cli/cli_test.cc LIBS)
 add_dependencies(cli_test rfdi)
-
 # rfdi replay against rfdi sim's reports and fresh runs; rfdi calibrate against rfdi sim's traces.
 rfdi_test(replay_test SOURCES cli/replay_test.cc LIBS rfdi_mcap)
 add_dependencies(replay_test rfdi)
@@ -36,6 +36,7 @@ add_dependencies(calibrate_test rfdi)
 find_package(tinyxml2 CONFIG REQUIRED)
 rfdi_test(figures_test SOURCES cli/figures_test.cc LIBS tinyxml2::tinyxml2 nlohmann_json::nlohmann_json)
 add_dependencies(figures_test rfdi)
+
 # The distributed system: real processes over real Fast DDS, one test at a time.
 add_executable(rfdi_rogue system/rogue.cc)
 target_link_libraries(rfdi_rogue PRIVATE rfdi_dds)

@@ -347,6 +347,20 @@ void check_across_fields(Checker& k, const Config& c, int n) {
   }
 }
 
+// "1", "2,3": CPU numbers 0 to 1023, comma-separated, each once; "" = none (any CPU).
+bool parse_cpu_list(const std::string& text, std::vector<int>& out) {
+  out.clear();
+  if (text.empty()) return true;
+  std::stringstream in(text);
+  for (std::string item; std::getline(in, item, ',');) {
+    if (item.empty() || item.size() > 4 || item.find_first_not_of("0123456789") != std::string::npos) return false;
+    const int c = std::stoi(item);
+    if (c > 1023 || std::find(out.begin(), out.end(), c) != out.end()) return false;
+    out.push_back(c);
+  }
+  return text.back() != ',';
+}
+
 }  // namespace
 
 SystemParams ConfigBuilder::build() const {
@@ -370,6 +384,12 @@ SystemParams ConfigBuilder::build() const {
   RunMode mode = RunMode::kLockstep;
   k.require(parse_run_mode(run.mode(), mode), "run.mode",
             "unknown mode '" + run.mode() + "' (expected: lockstep, realtime)");
+  const auto& rt = c.realtime();
+  k.require(rt.policy() == "fifo" || rt.policy() == "other", "realtime.policy",
+            "unknown policy '" + rt.policy() + "' (expected: fifo, other)");
+  std::vector<int> cpus;
+  k.require(parse_cpu_list(rt.cpus(), cpus), "realtime.cpus",
+            "expected CPU numbers 0 to 1023, comma-separated (e.g. \"1\" or \"2,3\"), got '" + rt.cpus() + "'");
   k.done();
 
   SystemParams s;
@@ -525,6 +545,10 @@ SystemParams ConfigBuilder::build() const {
   s.dds_security_dir = c.dds().security_dir();
   s.heartbeat_period_s = c.dds().heartbeat_period_ms() * 1e-3;
   s.service_timeout_s = c.dds().service_timeout_ms() * 1e-3;
+  s.realtime.fifo = rt.policy() == "fifo";
+  s.realtime.priority = rt.priority();
+  s.realtime.lock_memory = rt.lock_memory();
+  s.realtime.cpus = cpus;
   if (const std::string unset = unset_params(s); !unset.empty()) {
     throw std::logic_error("configuration: build() left unset: " + unset);
   }
@@ -654,6 +678,7 @@ std::string unset_params(const SystemParams& p) {
   count("dds_domain", p.dds_domain);
   number("heartbeat_period_s", p.heartbeat_period_s);
   number("service_timeout_s", p.service_timeout_s);
+  count("realtime.priority", p.realtime.priority);
   return out;
 }
 

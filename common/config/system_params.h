@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "common/control/controller.h"
 #include "common/fdi/detector.h"
@@ -40,6 +41,14 @@ inline constexpr std::array<RunMode, 2> kRunModes = {RunMode::kLockstep, RunMode
 
 // Built only by ConfigBuilder::build() (or rfdi::default_params()): no member holds a default of
 // its own (NaN, -1, empty until set), so deploy/config/defaults.pbtxt is the one copy.
+// realtime { } of the configuration (common/util/realtime.h applies it).
+struct RealtimeParams {
+  bool fifo = false;  // SCHED_FIFO at `priority`, else the normal class
+  int priority = -1;
+  bool lock_memory = false;
+  std::vector<int> cpus;  // empty: any
+};
+
 struct SystemParams {
   std::string scenario;
   double duration_s = NAN;
@@ -66,6 +75,7 @@ struct SystemParams {
   std::string dds_security_dir;  // "" = no DDS Security
   double heartbeat_period_s = NAN;
   double service_timeout_s = NAN;
+  RealtimeParams realtime;  // the plant's and the controller's scheduling in realtime mode
 };
 
 }  // namespace rfdi

@@ -9,7 +9,9 @@
 #include <thread>
 
 #include "common/config/config.h"
+#include "common/dds/names.h"
 #include "common/dds/node.h"
+#include "common/util/realtime.h"
 #include "services/common/log.h"
 
 namespace rfdi {
@@ -121,6 +123,15 @@ int service_main(int argc, char** argv, const std::string& name,
   } catch (const std::exception& e) {
     std::cerr << "rfdi-" << name << ": " << e.what() << "\n";
     return 2;
+  }
+  // Realtime: every service scheduled as realtime { } says, one policy and priority for all,
+  // before any thread of theirs (Fast DDS's included) exists. All of them, not only the loop's
+  // plant and controller: a thread at SCHED_FIFO that waits on a Fast DDS shared-memory port
+  // lock held by a normal-class one can keep it from running to release it.
+  if (p.mode == RunMode::kRealtime) {
+    const RealtimeOutcome rt = apply_realtime(p.realtime);
+    for (const auto& r : rt.refused) log->warn("realtime: not permitted: {}", r);
+    log->info("realtime scheduling: {}", rt.describe());
   }
   std::unique_ptr<Service> svc;
   try {

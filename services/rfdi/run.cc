@@ -57,9 +57,9 @@ std::string describe(const Child& c) {
 }
 
 // Realtime: the plant and the controller (the 1 kHz loop) run at nice -10, so the estimators and
-// the recorder, which are not paced and catch up by draining
-// several samples at once, do not make the loop miss steps. Not SCHED_FIFO: under it the plant
-// and the controller spun in Fast DDS 2.9's shared-memory send path and starved the others.
+// the recorder, which are not paced and catch up by draining several samples at once, do not
+// make the loop miss steps. Each service then sets realtime { } for itself (SCHED_FIFO by
+// default, services/common/service.cc); the niceness is what is left where it may not.
 void set_niceness(const std::string& name) {
   int nice = 0;
   if (name == dds::service::kPlant || name == dds::service::kController) nice = -10;

@@ -235,6 +235,10 @@ class System : public ::testing::Test {
     std::vector<std::string> a = {rfdi_bin(), "run", "--domain", std::to_string(domain_),
                                   "--run-dir", dir_, "--report", report};
     a.insert(a.end(), extra.begin(), extra.end());
+    // Sanitized, a service that overruns every step would hold a CPU at SCHED_FIFO and starve the
+    // rest of the run: the sanitized suite runs realtime in the normal class (the plain suite at
+    // SCHED_FIFO, the default).
+    if (sanitized()) a.insert(a.end(), {"--set", "realtime.policy=other"});
     return a;
   }
 

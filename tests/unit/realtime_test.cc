@@ -1,0 +1,128 @@
+// apply_realtime (common/util/realtime.h) against what the kernel reports afterwards, in a child
+// process of its own (the test process keeps its scheduling): what it says it got is what the
+// process has, and what it could not get it says, with the process left in the normal class.
+#include "common/util/realtime.h"
+
+#include <gtest/gtest.h>
+#include <sched.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <functional>
+#include <thread>
+
+#include "common/config/config.h"
+
+namespace {
+
+// Runs `check` in a forked child; its exit status (0: every expectation held).
+int in_child(const std::function<int()>& check) {
+  const pid_t pid = fork();
+  if (pid == 0) _exit(check());
+  int st = 0;
+  waitpid(pid, &st, 0);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 100;
+}
+
+// VmLck of /proc/self/status, kB (-1 if not found).
+long locked_kb() {
+  FILE* f = std::fopen("/proc/self/status", "r");
+  if (f == nullptr) return -1;
+  char line[256];
+  long kb = -1;
+  while (std::fgets(line, sizeof(line), f) != nullptr) {
+    if (std::sscanf(line, "VmLck: %ld kB", &kb) == 1) break;
+  }
+  std::fclose(f);
+  return kb;
+}
+
+bool may_use_fifo() {
+  sched_param sp{};
+  sp.sched_priority = 1;
+  const pid_t pid = fork();
+  if (pid == 0) _exit(sched_setscheduler(0, SCHED_FIFO, &sp) == 0 ? 0 : 1);
+  int st = 0;
+  waitpid(pid, &st, 0);
+  return WIFEXITED(st) && WEXITSTATUS(st) == 0;
+}
+
+TEST(Realtime, TheDefaultsAskForFifo80AndLockedMemory) {
+  const rfdi::RealtimeParams p = rfdi::default_params().realtime;
+  EXPECT_TRUE(p.fifo);
+  EXPECT_EQ(p.priority, 80);
+  EXPECT_TRUE(p.lock_memory);
+  EXPECT_TRUE(p.cpus.empty());
+  rfdi::ConfigBuilder b;
+  b.set("realtime.policy=fifo");
+  b.set("realtime.cpus=1,3");
+  const rfdi::RealtimeParams q = b.build().realtime;
+  EXPECT_TRUE(q.fifo);
+  EXPECT_EQ(q.cpus, (std::vector<int>{1, 3}));
+  for (const char* bad : {"realtime.policy=rr", "realtime.cpus=1,", "realtime.cpus=1,1", "realtime.cpus=1024",
+                          "realtime.cpus=a"}) {
+    rfdi::ConfigBuilder c;
+    c.set(bad);
+    EXPECT_THROW((void)c.build(), rfdi::ConfigError) << bad;
+  }
+}
+
+TEST(Realtime, WhatItReportsIsWhatTheKernelSays) {
+  const bool allowed = may_use_fifo();
+  EXPECT_EQ(in_child([&] {
+              rfdi::RealtimeParams p;
+              p.fifo = true;
+              p.priority = 7;
+              p.cpus = {0};
+              p.lock_memory = true;
+              const rfdi::RealtimeOutcome o = rfdi::apply_realtime(p);
+              const int policy = sched_getscheduler(0) & ~SCHED_RESET_ON_FORK;
+              sched_param sp{};
+              sched_getparam(0, &sp);
+              cpu_set_t set;
+              CPU_ZERO(&set);
+              sched_getaffinity(0, sizeof(set), &set);
+              if (o.fifo != allowed) return 1;
+              if (o.fifo && (policy != SCHED_FIFO || sp.sched_priority != 7)) return 2;
+              if (!o.fifo && (policy != SCHED_OTHER || o.refused.empty())) return 3;
+              if (!o.pinned || CPU_COUNT(&set) != 1 || !CPU_ISSET(0, &set)) return 4;
+              if (o.memory_locked && locked_kb() <= 0) return 6;  // every page locked: VmLck > 0
+              if (!o.memory_locked && o.refused.empty()) return 7;
+              if (o.describe().find(o.fifo ? "SCHED_FIFO 7" : "normal class") != 0) return 5;
+              return 0;
+            }),
+            0)
+      << (allowed ? "SCHED_FIFO allowed here" : "SCHED_FIFO not allowed here");
+}
+
+TEST(Realtime, ThreadsMadeAfterwardsInheritThePolicy) {
+  if (!may_use_fifo()) GTEST_SKIP() << "SCHED_FIFO is not allowed to this process";
+  EXPECT_EQ(in_child([] {
+              rfdi::RealtimeParams p;
+              p.fifo = true;
+              p.priority = 5;
+              if (!rfdi::apply_realtime(p).fifo) return 1;
+              int policy = -1;
+              std::thread t([&] {
+                sched_param sp{};
+                pthread_getschedparam(pthread_self(), &policy, &sp);
+                if (sp.sched_priority != 5) policy = -2;
+              });
+              t.join();
+              return policy == SCHED_FIFO ? 0 : 2;
+            }),
+            0);
+}
+
+TEST(Realtime, NothingAskedNothingChanged) {
+  EXPECT_EQ(in_child([] {
+              const int before = sched_getscheduler(0);
+              const rfdi::RealtimeOutcome o = rfdi::apply_realtime(rfdi::RealtimeParams{});
+              if (o.fifo || o.memory_locked || o.pinned || !o.refused.empty()) return 1;
+              return sched_getscheduler(0) == before ? 0 : 2;
+            }),
+            0);
+}
+
+}  // namespace
