@@ -59,11 +59,16 @@ RealtimeOutcome apply_realtime(const RealtimeParams& p) {
     }
   }
   if (p.lock_memory) {
+#if defined(__SANITIZE_ADDRESS__)
+    // AddressSanitizer maps terabytes of shadow memory: locking it would exhaust the machine.
+    o.refused.push_back("mlockall (not under AddressSanitizer)");
+#else
     if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
       o.memory_locked = true;
     } else {
       o.refused.push_back("mlockall (" + reason(errno) + "; raise RLIMIT_MEMLOCK, LimitMEMLOCK= in a unit)");
     }
+#endif
   }
   prefault_stack();
   if (p.fifo) {

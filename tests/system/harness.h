@@ -53,7 +53,7 @@ inline void note_sanitized(const char* what) {
 inline std::vector<std::string> with_sanitized_slack(std::vector<std::string> args) {
   if (sanitized()) {
     args.insert(args.end(), {"--set", "dds.service_timeout_ms=2000", "--set",
-                             "plant.command_miss_limit=100000"});
+                             "plant.command_miss_limit=100000", "--set", "realtime.policy=other"});
   }
   return args;
 }
