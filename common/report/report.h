@@ -1,4 +1,4 @@
-// The run report (JSON, report_version 1): the schema issue 2 fixes, built from the evaluator
+// The run report (JSON, report_version 1): a fixed schema, built from the evaluator
 // and the supervisor's history. Key order is fixed, numbers are printed exactly, so two runs of
 // the same scenario and seed give byte-identical reports apart from "timing".
 #pragma once
