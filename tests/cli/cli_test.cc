@@ -15,23 +15,13 @@
 #include <string>
 #include <thread>
 
+#include "tests/cli/run_rfdi.h"
+
 namespace {
 
-struct Result {
-  int status;
-  std::string output;
-};
-
-Result rfdi(const std::string& args) {
-  const char* bin = std::getenv("RFDI_BIN");
-  const std::string cmd = std::string(bin ? bin : "build/rfdi") + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  for (size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
-  const int st = pclose(p);
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
-}
+using rfdi::clitest::Result;
+using rfdi::clitest::rfdi;
+using rfdi::clitest::read_file;
 
 std::string temp_file(const std::string& name, const std::string& text) {
   const std::string path = testing::TempDir() + "/" + name;

@@ -23,33 +23,17 @@
 #include <string>
 #include <vector>
 
+#include "tests/cli/run_rfdi.h"
+
 namespace {
+
+using rfdi::clitest::Result;
+using rfdi::clitest::rfdi;
+using rfdi::clitest::read_file;
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int status;
-  std::string output;
-};
-
-// rfdi ARGS, with `env` (e.g. "PATH=/nowhere") before it on the shell's command line.
-Result rfdi(const std::string& args, const std::string& env = "") {
-  const char* bin = std::getenv("RFDI_BIN");
-  const std::string cmd = env + " " + std::string(bin ? bin : "build/rfdi") + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  for (size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
-  const int st = pclose(p);
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
-}
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::string read(const fs::path& p) { return read_file(p.string()); }
 
 std::vector<std::string> split(const std::string& line, char sep) {
   std::vector<std::string> out;

@@ -17,32 +17,15 @@
 
 #include "common/record/mcap_reader.h"
 
+#include "tests/cli/run_rfdi.h"
+
 namespace {
 
+using rfdi::clitest::Result;
+using rfdi::clitest::rfdi;
+using rfdi::clitest::read_file;
+
 using Json = nlohmann::ordered_json;
-
-struct Result {
-  int status;
-  std::string output;
-};
-
-Result rfdi(const std::string& args) {
-  const char* bin = std::getenv("RFDI_BIN");
-  const std::string cmd = std::string(bin ? bin : "build/rfdi") + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  for (size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
-  const int st = pclose(p);
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
-}
-
-std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // A report's text up to its "timing" (what two runs of the same steps share, byte for byte).
 std::string before_timing(const std::string& report) {
