@@ -137,10 +137,11 @@ std::string user_or(const std::string& who) {
 // acknowledgements too, and may match later than the service that answered (under DDS Security
 // each match waits for its key exchange). The samples are transient-local, so a reader that
 // matches while the writer lives still gets them: wait, bounded, for that second reader and for
-// every matched reader to acknowledge. Without a recording recorder this costs at most 1 s.
+// every matched reader to acknowledge. Without a recording recorder this costs at most 5 s
+// (secured, the recorder's match took more than 1 s in one suite run of three).
 void let_the_recorder_have_it(dds::Node& node, eprosima::fastdds::dds::DataWriter* w) {
   std::fflush(stdout);  // the answer first
-  const auto until = Clock::now() + 1s;
+  const auto until = Clock::now() + 5s;
   while (dds::Node::matched(w) < 2 && Clock::now() < until) node.wait(20ms);
   w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(1, 0));
 }
