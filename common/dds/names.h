@@ -24,6 +24,10 @@ inline constexpr const char* kAck = "rfdi/operator/ack";
 inline constexpr const char* kHealth = "rfdi/health";
 }  // namespace topic
 
+// A recording recorder's participant says so in its user data: this prefix, then the topics it
+// records, comma-separated. Commands (rfdi inject, rfdi ack) read it to know whom to wait for.
+inline constexpr const char* kRecordsPrefix = "rfdi-records:";
+
 // Profile names: every profile file rfdi loads defines them (deploy/dds/local.xml, compiled in as
 // the default, and udp.xml); a file without one is an error naming the profile.
 namespace profile {

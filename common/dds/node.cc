@@ -147,6 +147,14 @@ fdds::DataReader* Node::create_reader(fdds::Topic* topic, const std::string& pro
   return r;
 }
 
+void Node::set_user_data(const std::string& text) {
+  fdds::DomainParticipantQos q = participant_->get_qos();
+  q.user_data().data_vec(std::vector<eprosima::fastrtps::rtps::octet>(text.begin(), text.end()));
+  if (participant_->set_qos(q) != ReturnCode_t::RETCODE_OK) {
+    throw DdsError("cannot set the DDS participant's user data");
+  }
+}
+
 void Node::enable() {
   const std::string as =
       security_.on() ? " as identity '" + security_.identity + "' of " + security_.dir : "";

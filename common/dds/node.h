@@ -93,6 +93,10 @@ class Node {
   // enable() to see every participant and endpoint.
   [[nodiscard]] fdds::DomainParticipant* participant() { return participant_; }
 
+  // Sets the participant's user data (announced with it in discovery, before any endpoint):
+  // before enable().
+  void set_user_data(const std::string& text);
+
   // Starts discovery and communication. Create no more entities after this.
   // Throws DdsError if a writer or reader did not come up with it: with security, the one
   // the identity's permissions do not allow (Fast DDS leaves it disabled), named.

@@ -424,9 +424,12 @@ class RecorderService : public Service {
     rec_ = std::make_unique<record::Writer>(
         path, record::run_info(p_, run_mode_name(p_.mode), "wall",
                                record::config_text(service_config(), "rfdi-recorder"), wall_ns()));
+    std::string announced = dds::kRecordsPrefix;  // what commands wait for (dds/names.h)
     const auto extra = [&](auto pubsub, const char* topic, const char* profile) {
       try {
-        return node_.reader<decltype(pubsub)>(topic, profile);
+        fdds::DataReader* r = node_.reader<decltype(pubsub)>(topic, profile);
+        announced += (announced.back() == ':' ? "" : ",") + std::string(topic);
+        return r;
       } catch (const dds::DdsError& e) {
         log_->warn("recording without {}: {}", topic, e.what());
         return static_cast<fdds::DataReader*>(nullptr);
@@ -438,6 +441,7 @@ class RecorderService : public Service {
                              dds::profile::kEventReader);
     ack_r_ = extra(msg::AlertAckPubSubType{}, dds::topic::kAck, dds::profile::kEventReader);
     health_r_ = extra(msg::HeartbeatPubSubType{}, dds::topic::kHealth, dds::profile::kHealthReader);
+    node_.set_user_data(announced);
     log_->info("recording every topic to {}", path);
   }
 

@@ -7,8 +7,13 @@
 
 #include <chrono>
 #include <cstdio>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/rtps/builtin/data/ReaderProxyData.h>
+#include <fastdds/rtps/builtin/data/WriterProxyData.h>
 #include <map>
+#include <mutex>
 #include <random>
+#include <set>
 
 #include "common/config/config.h"
 #include "common/dds/names.h"
@@ -23,6 +28,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
+namespace fdds = eprosima::fastdds::dds;
+namespace rtps = eprosima::fastrtps::rtps;
 
 // "on domain N (profile P)": said whenever nothing answered, so a user on the wrong domain or
 // transport sees which were used.
@@ -131,20 +138,101 @@ std::string user_or(const std::string& who) {
   return pw != nullptr ? pw->pw_name : "operator";
 }
 
-}  // namespace
-
 // Before a command's writer goes: a recorder (rfdi run --record) reads the injections and the
 // acknowledgements too, and may match later than the service that answered (under DDS Security
-// each match waits for its key exchange). The samples are transient-local, so a reader that
-// matches while the writer lives still gets them: wait, bounded, for that second reader and for
-// every matched reader to acknowledge. Without a recording recorder this costs at most 5 s
-// (secured, the recorder's match took more than 1 s in one suite run of three).
-void let_the_recorder_have_it(dds::Node& node, eprosima::fastdds::dds::DataWriter* w) {
+// each match waits for its key exchange, one reader after another). The samples are
+// transient-local, so a reader that matches while the writer lives still gets them. Discovery
+// says whom to wait for: a recording recorder names the topics it records in its participant's
+// user data (dds::kRecordsPrefix), announced before any of its endpoints; its reader of the
+// command's topic is then awaited until discovered, and every discovered reader until matched.
+// A recorder that is not recording names nothing, so nothing is waited for.
+class ReadersOfTopic : public fdds::DomainParticipantListener {
+ public:
+  explicit ReadersOfTopic(std::string topic) : topic_(std::move(topic)) {}
+
+  void on_participant_discovery(fdds::DomainParticipant*, rtps::ParticipantDiscoveryInfo&& info) override {
+    std::lock_guard<std::mutex> l(mu_);
+    const rtps::GuidPrefix_t prefix = info.info.m_guid.guidPrefix;
+    if (info.status == rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT ||
+        info.status == rtps::ParticipantDiscoveryInfo::CHANGED_QOS_PARTICIPANT) {
+      const auto& bytes = info.info.m_userData.data_vec();
+      if (records(std::string(bytes.begin(), bytes.end()))) recorders_.insert(prefix);
+    } else {  // removed, dropped, or not allowed in
+      recorders_.erase(prefix);
+      for (auto it = readers_.begin(); it != readers_.end();) {
+        it = it->guidPrefix == prefix ? readers_.erase(it) : std::next(it);
+      }
+    }
+  }
+  void on_subscriber_discovery(fdds::DomainParticipant*, rtps::ReaderDiscoveryInfo&& info) override {
+    if (info.info.topicName().to_string() != topic_) return;
+    std::lock_guard<std::mutex> l(mu_);
+    if (info.status == rtps::ReaderDiscoveryInfo::REMOVED_READER) {
+      readers_.erase(info.info.guid());
+    } else if (info.status == rtps::ReaderDiscoveryInfo::DISCOVERED_READER) {
+      readers_.insert(info.info.guid());
+    }
+  }
+
+  // True when the reader of every recorder that records the topic has been discovered, and
+  // the writer has matched as many readers as have been.
+  [[nodiscard]] bool settled(int matched) const {
+    std::lock_guard<std::mutex> l(mu_);
+    for (const auto& prefix : recorders_) {
+      const auto it = readers_.lower_bound(rtps::GUID_t(prefix, rtps::EntityId_t()));
+      if (it == readers_.end() || it->guidPrefix != prefix) return false;
+    }
+    return matched >= static_cast<int>(readers_.size());
+  }
+  [[nodiscard]] const std::string& topic() const { return topic_; }
+
+ private:
+  // Whether participant user data `u` names this topic among those recorded.
+  [[nodiscard]] bool records(const std::string& u) const {
+    const std::string prefix = dds::kRecordsPrefix;
+    if (u.rfind(prefix, 0) != 0) return false;
+    std::string list = "," + u.substr(prefix.size()) + ",";
+    return list.find("," + topic_ + ",") != std::string::npos;
+  }
+
+  const std::string topic_;
+  mutable std::mutex mu_;
+  std::set<rtps::GuidPrefix_t> recorders_;  // recording this topic
+  std::set<rtps::GUID_t> readers_;          // of this topic, discovered
+};
+
+// Waits, at most 5 s (secured, a recorder's match took more than 1 s in one suite run of three),
+// until discovery is settled, then at most 1 s for every matched reader to acknowledge.
+void let_the_recorder_have_it(dds::Node& node, eprosima::fastdds::dds::DataWriter* w,
+                              const ReadersOfTopic& readers, const char* command) {
   std::fflush(stdout);  // the answer first
   const auto until = Clock::now() + 5s;
-  while (dds::Node::matched(w) < 2 && Clock::now() < until) node.wait(20ms);
+  while (!readers.settled(dds::Node::matched(w))) {
+    if (Clock::now() >= until) {
+      std::fprintf(stderr, "rfdi %s: a reader of %s (a recorder?) did not match within 5 s; a recording may miss this\n",
+                   command, readers.topic().c_str());
+      break;
+    }
+    node.wait(20ms);
+  }
   w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(1, 0));
 }
+
+// Listens to the discovery of `node`'s participant for as long as it lives.
+class Listening {
+ public:
+  Listening(dds::Node& node, fdds::DomainParticipantListener* l) : node_(node) {
+    node_.participant()->set_listener(l, fdds::StatusMask::none());
+  }
+  ~Listening() { node_.participant()->set_listener(nullptr); }
+  Listening(const Listening&) = delete;
+  Listening& operator=(const Listening&) = delete;
+
+ private:
+  dds::Node& node_;
+};
+
+}  // namespace
 
 int inject_fault(const ConsoleFlags& f) {
   FaultSpec fault;
@@ -165,9 +253,11 @@ int inject_fault(const ConsoleFlags& f) {
     return 2;
   }
   try {
+    ReadersOfTopic readers(dds::topic::kInject);
     dds::Node node("rfdi-inject", f.domain, f.profile, dds::Dispatch::wait_set(), security(f));
     auto* w = node.writer<msg::FaultInjectionPubSubType>(dds::topic::kInject, dds::profile::kEventWriter);
     auto* r = node.reader<msg::InjectionResultPubSubType>(dds::topic::kInjected, dds::profile::kEventReader);
+    const Listening listening(node, &readers);
     node.enable();
     const std::string who = user_or(f.who);
     const uint64_t id = std::random_device{}() | (static_cast<uint64_t>(std::random_device{}()) << 32);
@@ -197,7 +287,7 @@ int inject_fault(const ConsoleFlags& f) {
         }
       });
       if (status >= 0) {
-        let_the_recorder_have_it(node, w);
+        let_the_recorder_have_it(node, w, readers, "inject");
         return status;
       }
       if (!sent && dds::Node::matched(w) > 0) {
@@ -220,9 +310,11 @@ int acknowledge_alert(const ConsoleFlags& f) {
     return 2;
   }
   try {
+    ReadersOfTopic readers(dds::topic::kAck);
     dds::Node node("rfdi-ack", f.domain, f.profile, dds::Dispatch::wait_set(), security(f));
     auto* r = node.reader<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventReader);
     auto* w = node.writer<msg::AlertAckPubSubType>(dds::topic::kAck, dds::profile::kEventWriter);
+    const Listening listening(node, &readers);
     node.enable();
     std::string who = f.who;
     if (who.empty()) {
@@ -246,7 +338,7 @@ int acknowledge_alert(const ConsoleFlags& f) {
       if (confirmed) {
         std::printf("alert %llu acknowledged by %s\n", static_cast<unsigned long long>(f.id),
                     who.c_str());
-        let_the_recorder_have_it(node, w);
+        let_the_recorder_have_it(node, w, readers, "ack");
         return 0;
       }
       if (!sent && dds::Node::matched(w) > 0) {

@@ -233,6 +233,9 @@ TEST_F(Secured, TheOperatorInjectsListsAndAcknowledges) {
   std::vector<std::string> recorded = secure(base);
   recorded.insert(recorded.end(), {"--record", dir_ + "/run.mcap"});
   const pid_t run = start_run(recorded, dir_ + "/run.json");
+  // Injected once the run is going: the recorder is up then (a command answered before the
+  // recorder exists is in the recording only through the plant's answer, rfdi/plant/injected).
+  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 20000 steps", 120s)) << slurp(dir_ + "/run.out");
   ASSERT_EQ(wait_for(helper({rfdi_bin(), "inject", "--fault", fault, "--domain", d(), "--wait", "30",
                              "--secure", creds_},
                             dir_ + "/inject.out"),
