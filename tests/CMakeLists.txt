@@ -68,6 +68,13 @@ add_dependencies(security_test rfdi rfdi_intruder)
 gtest_discover_tests(security_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "security_test."
                      PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
                      TIMEOUT 600 DISCOVERY_TIMEOUT 60)
+# Several hosts: three network namespaces joined by veth (as root; skipped otherwise).
+add_executable(hosts_test system/hosts_test.cc)
+target_link_libraries(hosts_test PRIVATE rfdi_shm nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(hosts_test rfdi)
+gtest_discover_tests(hosts_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "hosts_test."
+                     PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
+                     TIMEOUT 600 DISCOVERY_TIMEOUT 60)
 # Outside readers and writers against the running system: the Cyclone DDS program of
 # tests/outside/ and tshark (system/outside_test.cc), one test at a time like system_test.
 add_subdirectory(outside)
