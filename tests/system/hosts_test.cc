@@ -10,7 +10,8 @@
 // 127.200.D.x address for the namespace's own. `route_localnet` lets 127/8 on the veths.
 //
 // Without a discovery server the services use the built-in default profile (shared memory and
-// UDP, multicast discovery); with one, deploy/dds/udp.xml pointed at the server in b.
+// UDP, multicast discovery); with one, deploy/dds/udp.xml pointed at the server in b; secured,
+// deploy/dds/secure.xml with the hosts' addresses as its initial peers.
 #include <sys/stat.h>
 
 #include "tests/system/harness.h"
@@ -99,6 +100,33 @@ class SeveralHosts : public System, public ::testing::WithParamInterface<const c
     domain_ = 60 + static_cast<int>(std::hash<std::string>{}(name) % 20);
     hosts_ = std::make_unique<Hosts>(domain_, dir_);
     ASSERT_TRUE(hosts_->ok()) << slurp(dir_ + "/netns.out");
+    if (std::string(GetParam()) == "secured") {
+      // DDS Security across the hosts: deploy/dds/secure.xml (discovery by unicast, no multicast)
+      // with the three hosts' addresses as initial peers instead of the loopback's.
+      std::string xml = slurp("deploy/dds/secure.xml");
+      const auto cut = [&](const std::string& open, const std::string& close, const std::string& with) {
+        const auto a = xml.find(open), b = xml.find(close, a);
+        if (a == std::string::npos || b == std::string::npos) return false;
+        xml.replace(a, b + close.size() - a, with);
+        return true;
+      };
+      std::string peers = "<initialPeersList>";
+      for (const char* h : {"a", "b", "c"}) {
+        peers += "<locator><udpv4><address>" + hosts_->address(h) + "</address></udpv4></locator>";
+      }
+      peers += "</initialPeersList>";
+      ASSERT_TRUE(cut("<interfaceWhiteList>", "</interfaceWhiteList>", ""));
+      ASSERT_TRUE(cut("<initialPeersList>", "</initialPeersList>", peers));
+      ASSERT_TRUE(cut("<metatrafficUnicastLocatorList>", "</metatrafficUnicastLocatorList>", ""));
+      profile_ = dir_ + "/secure-hosts.xml";
+      std::ofstream(profile_) << xml;
+      creds_ = dir_ + "/credentials";
+      ASSERT_EQ(wait_for(start({"/bin/bash", "deploy/security/make-credentials.sh", "--days", "2", creds_},
+                               dir_ + "/credentials.out"),
+                         60s),
+                0)
+          << slurp(dir_ + "/credentials.out");
+    }
     if (std::string(GetParam()) == "server") {
       std::string xml = slurp("deploy/dds/udp.xml");
       const std::string from = "<address>127.0.0.1</address>";
@@ -132,6 +160,7 @@ class SeveralHosts : public System, public ::testing::WithParamInterface<const c
                                        dir_ + "/" + service + ".log", "--domain", std::to_string(domain_)};
       argv.insert(argv.end(), args.begin(), args.end());
       if (!profile_.empty()) argv.insert(argv.end(), {"--profile", profile_});
+      if (!creds_.empty()) argv.insert(argv.end(), {"--secure", creds_});
       if (std::string(service) == "recorder") argv.insert(argv.end(), {"--report", dir_ + "/run.json"});
       pids_[service] = helper(hosts_->in(host, argv), dir_ + "/" + service + ".out");
       list << service << " " << pids_[service] << "\n";
@@ -152,7 +181,7 @@ class SeveralHosts : public System, public ::testing::WithParamInterface<const c
   }
 
   std::unique_ptr<Hosts> hosts_;
-  std::string profile_;
+  std::string profile_, creds_;
   pid_t server_ = -1;
   std::map<std::string, pid_t> pids_;
 };
@@ -178,7 +207,11 @@ TEST_P(SeveralHosts, LockstepReportEqualsTheSimulation) {
 // (dds.service_timeout_ms), raises a critical alert and brings the arm to rest; the supervisor
 // loses the plant and the controller. After the partition heals, every detection and every alert
 // raised on any host is in the recorder's report, and the run ends by itself.
-TEST_P(SeveralHosts, APartitionStopsTheArmAndLosesNoEvent) {
+// Realtime secured on two cores does not keep 1 kHz (README "Closed to strangers"): the partition
+// is tested with both discoveries, unsecured.
+class PartitionedHosts : public SeveralHosts {};
+
+TEST_P(PartitionedHosts, APartitionStopsTheArmAndLosesNoEvent) {
   // Sanitized, a service must be given seconds before it is taken for lost (with_sanitized_slack),
   // which a 1 s partition never reaches: the plain suite checks it.
   if (sanitized()) GTEST_SKIP() << "sanitized build: the partition's losses are checked by the plain suite";
@@ -245,7 +278,8 @@ TEST_P(SeveralHosts, APartitionStopsTheArmAndLosesNoEvent) {
               r["timing"].dump().c_str());
 }
 
-INSTANTIATE_TEST_SUITE_P(Discovery, SeveralHosts, ::testing::Values("multicast", "server"));
+INSTANTIATE_TEST_SUITE_P(Discovery, SeveralHosts, ::testing::Values("multicast", "server", "secured"));
+INSTANTIATE_TEST_SUITE_P(Discovery, PartitionedHosts, ::testing::Values("multicast", "server"));
 
 }  // namespace
 }  // namespace rfdi::systest
