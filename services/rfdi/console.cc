@@ -202,10 +202,18 @@ class ReadersOfTopic : public fdds::DomainParticipantListener {
 };
 
 // Waits, at most 5 s (secured, a recorder's match took more than 1 s in one suite run of three),
-// until discovery is settled, then at most 1 s for every matched reader to acknowledge.
+// until discovery is settled, then at most 2 s for every matched reader to acknowledge.
+// Discovery is not settled before every participant has announced itself at least once: the
+// answering service may answer before the others' announcements came (seen secured), and each
+// participant announces itself every lease-announcement period, so 1.5 of them after `started`.
 void let_the_recorder_have_it(dds::Node& node, eprosima::fastdds::dds::DataWriter* w,
-                              const ReadersOfTopic& readers, const char* command) {
+                              const ReadersOfTopic& readers, const char* command, Clock::time_point started) {
   std::fflush(stdout);  // the answer first
+  const auto& period = node.participant()->get_qos().wire_protocol().builtin.discovery_config
+                           .leaseDuration_announcementperiod;
+  const auto announced =
+      started + std::min<std::chrono::nanoseconds>(std::chrono::nanoseconds(period.to_ns() / 2 * 3), 5s);
+  while (Clock::now() < announced) node.wait(announced - Clock::now());
   const auto until = Clock::now() + 5s;
   while (!readers.settled(dds::Node::matched(w))) {
     if (Clock::now() >= until) {
@@ -215,7 +223,10 @@ void let_the_recorder_have_it(dds::Node& node, eprosima::fastdds::dds::DataWrite
     }
     node.wait(20ms);
   }
-  w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(1, 0));
+  if (w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0)) != ReturnCode_t::RETCODE_OK) {
+    std::fprintf(stderr, "rfdi %s: not every reader of %s acknowledged within 2 s; a recording may miss this\n",
+                 command, readers.topic().c_str());
+  }
 }
 
 // Listens to the discovery of `node`'s participant for as long as it lives.
@@ -287,7 +298,7 @@ int inject_fault(const ConsoleFlags& f) {
         }
       });
       if (status >= 0) {
-        let_the_recorder_have_it(node, w, readers, "inject");
+        let_the_recorder_have_it(node, w, readers, "inject", start);
         return status;
       }
       if (!sent && dds::Node::matched(w) > 0) {
@@ -338,7 +349,7 @@ int acknowledge_alert(const ConsoleFlags& f) {
       if (confirmed) {
         std::printf("alert %llu acknowledged by %s\n", static_cast<unsigned long long>(f.id),
                     who.c_str());
-        let_the_recorder_have_it(node, w, readers, "ack");
+        let_the_recorder_have_it(node, w, readers, "ack", start);
         return 0;
       }
       if (!sent && dds::Node::matched(w) > 0) {
