@@ -106,12 +106,17 @@ int show_alerts(const ConsoleFlags& f) {
       if (f.follow) continue;
       // Without --follow: the history the publishers hold, then exit. Done when every
       // publisher of a whole system has matched and nothing new came for 0.5 s; with fewer
-      // (one of them is gone), after 2 s of quiet.
+      // (one of them is gone), after 2 s of quiet. Secured, four times as long: the writer's
+      // side of a match, after which it sends its history, may complete seconds after the
+      // reader's (each side waits for the other's key exchange).
+      const int slow = f.security_dir.empty() ? 1 : 4;
       if (matched_at != Clock::time_point{}) {
         const auto quiet = now - last_news;
-        if ((matched >= dds::writers::kAlert && quiet > 500ms) || quiet > 2s) break;
+        if ((matched >= dds::writers::kAlert && quiet > slow * 500ms) || quiet > slow * 2s) break;
+        if (now - matched_at > std::chrono::duration<double>(f.wait_s) + slow * 2s) break;
+      } else if (now - start > std::chrono::duration<double>(f.wait_s)) {
+        break;
       }
-      if (now - start > std::chrono::duration<double>(f.wait_s)) break;
     }
     if (!f.follow) {
       if (matched_at == Clock::time_point{}) {
