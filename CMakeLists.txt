@@ -173,9 +173,13 @@ add_library(rfdi_shm services/rfdi/shm.cc)
 add_executable(rfdi services/rfdi/main.cc services/rfdi/summary.cc services/rfdi/run.cc
                services/rfdi/console.cc services/rfdi/inspect.cc services/rfdi/sweep.cc
                services/rfdi/recording.cc services/rfdi/figures.cc services/rfdi/replay.cc
-               services/rfdi/calibrate.cc)
+               services/rfdi/calibrate.cc services/rfdi/webconsole.cc)
+# rfdi console's HTTP server: Debian's cpp-httplib, a compiled library (its pkg-config file
+# carries the definitions it was built with, which its header's classes depend on).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 target_link_libraries(rfdi PRIVATE rfdi_service rfdi_shm rfdi_sim rfdi_report rfdi_sweep
-                      rfdi_recording)
+                      rfdi_recording PkgConfig::HTTPLIB)
 set_source_files_properties(services/rfdi/sweep.cc PROPERTIES
                             COMPILE_DEFINITIONS RFDI_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # rfdi run starts the services: build them with it.

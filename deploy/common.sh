@@ -6,7 +6,7 @@ BUILD="${RFDI_BUILD_DIR:-$ROOT/build}"
 PACKAGES=(cmake ninja-build g++ pkg-config libeigen3-dev libprotobuf-dev protobuf-compiler
           libspdlog-dev libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
           gnuplot-nox libtinyxml2-dev libfastrtps-dev fastddsgen fastdds-tools clang libfuzzer-14-dev
-          cyclonedds-dev cyclonedds-tools tshark openssl iproute2)
+          cyclonedds-dev cyclonedds-tools tshark openssl iproute2 libcpp-httplib-dev chromium)
 
 install_packages() {
   local missing=()

@@ -27,9 +27,9 @@ if [[ "${RFDI_SANITIZE:-OFF}" == ON ]]; then
   # the same code), the fault-free scenario over ten seeds, three of the four lockstep scenarios
   # (the one that applies responses stays), and the fuzz pass (its harnesses are sanitized already).
   # Not yet run under the sanitizers, so left to the plain suite until they have been: the DDS
-  # Security, outside-tool and recording system tests (their code's unit tests do run here).
+  # Security, outside-tool, recording and browser system tests (their code's unit tests do run here).
   ctest --output-on-failure -j "$(nproc)" \
-    -E 'SmallSweep|FaultFree.NoDetectionForSeedsOneToTen|LockstepMatchesSim.*paper_|^fuzz\.|^security_test\.|^outside_test\.|^recording_test\.' "$@"
+    -E 'SmallSweep|FaultFree.NoDetectionForSeedsOneToTen|LockstepMatchesSim.*paper_|^fuzz\.|^security_test\.|^outside_test\.|^recording_test\.|^browser' "$@"
 else
   ctest --output-on-failure -j "$(nproc)" "$@"
 fi

@@ -50,7 +50,8 @@ gtest_discover_tests(system_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREF
 # decoder of tests/mcap-reader/, installed by npm ci into mcap-reader/ of the build tree (the
 # fixture mcap_reader; node_modules never in the source tree).
 add_test(NAME mcap_reader.install
-         COMMAND ${CMAKE_SOURCE_DIR}/tests/mcap-reader/install.sh ${CMAKE_BINARY_DIR}/mcap-reader)
+         COMMAND ${CMAKE_SOURCE_DIR}/tests/npm_install.sh ${CMAKE_SOURCE_DIR}/tests/mcap-reader
+                 ${CMAKE_BINARY_DIR}/mcap-reader)
 set_tests_properties(mcap_reader.install PROPERTIES FIXTURES_SETUP mcap_reader TIMEOUT 600)
 add_executable(recording_test system/recording_test.cc)
 target_link_libraries(recording_test PRIVATE rfdi_shm rfdi_mcap nlohmann_json::nlohmann_json
@@ -59,6 +60,18 @@ add_dependencies(recording_test rfdi)
 gtest_discover_tests(recording_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "recording_test."
                      PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
                      FIXTURES_REQUIRED mcap_reader TIMEOUT 600 DISCOVERY_TIMEOUT 60)
+# rfdi console in a browser: tests/browser/ (puppeteer-core driving Debian's chromium), installed
+# by npm ci into browser/ of the build tree (the fixture browser).
+add_test(NAME browser.install
+         COMMAND ${CMAKE_SOURCE_DIR}/tests/npm_install.sh ${CMAKE_SOURCE_DIR}/tests/browser
+                 ${CMAKE_BINARY_DIR}/browser)
+set_tests_properties(browser.install PROPERTIES FIXTURES_SETUP browser TIMEOUT 600)
+add_executable(browser_test system/browser_test.cc)
+target_link_libraries(browser_test PRIVATE rfdi_shm nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(browser_test rfdi)
+gtest_discover_tests(browser_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "browser_test."
+                     PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>;RFDI_BROWSER_TEST=${CMAKE_BINARY_DIR}/browser"
+                     RUN_SERIAL TRUE FIXTURES_REQUIRED browser TIMEOUT 600 DISCOVERY_TIMEOUT 60)
 # DDS Security (deploy/security/): secured runs, and participants without credentials or rights.
 add_executable(rfdi_intruder system/intruder.cc)
 target_link_libraries(rfdi_intruder PRIVATE rfdi_dds)

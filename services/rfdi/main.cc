@@ -21,6 +21,7 @@
 #include "common/report/trace.h"
 #include "services/common/service.h"
 #include "services/rfdi/console.h"
+#include "services/rfdi/webconsole.h"
 #include "services/rfdi/figures.h"
 #include "services/rfdi/recording.h"
 #include "services/rfdi/inspect.h"
@@ -165,6 +166,8 @@ int main(int argc, char** argv) {
   auto* replay = rfdi::add_replay_command(app, rpf);
   rfdi::CalibrateFlags cbf;
   auto* calibrate = rfdi::add_calibrate_command(app, cbf);
+  rfdi::WebConsoleFlags wcf;
+  auto* web_console = rfdi::add_web_console_command(app, wcf);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -187,5 +190,6 @@ int main(int argc, char** argv) {
   if (sweep->parsed()) return rfdi::run_sweep(wf, argc, argv);
   if (replay->parsed()) return rfdi::replay_recording(rpf);
   if (calibrate->parsed()) return rfdi::run_calibrate(cbf);
+  if (web_console->parsed()) return rfdi::serve_web_console(wcf);
   return 2;
 }
