@@ -74,7 +74,7 @@ gtest_discover_tests(browser_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PRE
                      RUN_SERIAL TRUE FIXTURES_REQUIRED browser TIMEOUT 600 DISCOVERY_TIMEOUT 60)
 # DDS Security (deploy/security/): secured runs, and participants without credentials or rights.
 add_executable(rfdi_intruder system/intruder.cc)
-target_link_libraries(rfdi_intruder PRIVATE rfdi_dds)
+target_link_libraries(rfdi_intruder PRIVATE rfdi_dds nlohmann_json::nlohmann_json)
 add_executable(security_test system/security_test.cc)
 target_link_libraries(security_test PRIVATE rfdi_shm nlohmann_json::nlohmann_json GTest::gtest_main)
 add_dependencies(security_test rfdi rfdi_intruder)

@@ -24,6 +24,7 @@
 #include <mutex>
 #include <set>
 #include <string>
+#include <nlohmann/json.hpp>
 #include <thread>
 #include <vector>
 
@@ -139,15 +140,6 @@ Attempt attempt(const Args& a, const char* t, const char* prof,
     at.w = nullptr;
   }
   return at;
-}
-
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (const char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    if (static_cast<unsigned char>(c) >= 0x20) out += c;
-  }
-  return out + "\"";
 }
 
 int run(int argc, char** argv) {
@@ -266,21 +258,14 @@ int run(int argc, char** argv) {
     std::this_thread::sleep_for(period);
   }
 
-  std::string out = "{\"writers\": {";
-  for (size_t i = 0; i < writers.size(); ++i) {
-    const auto& w = writers[i];
-    out += (i ? ", " : "") + json_string(w.topic) + ": {\"refused\": " + json_string(w.refused) +
-           ", \"max_matched\": " + std::to_string(w.max_matched) +
-           ", \"written\": " + std::to_string(w.written) + "}";
+  nlohmann::json out = {{"writers", nlohmann::json::object()}, {"readers", nlohmann::json::object()}};
+  for (const auto& w : writers) {
+    out["writers"][w.topic] = {{"refused", w.refused}, {"max_matched", w.max_matched}, {"written", w.written}};
   }
-  out += "}, \"readers\": {";
-  for (size_t i = 0; i < readers.size(); ++i) {
-    const auto& r = readers[i];
-    out += (i ? ", " : "") + json_string(r.topic) + ": {\"refused\": " + json_string(readers_refused) +
-           ", \"max_matched\": " + std::to_string(r.max_matched) +
-           ", \"samples\": " + std::to_string(r.samples) + "}";
+  for (const auto& r : readers) {
+    out["readers"][r.topic] = {{"refused", readers_refused}, {"max_matched", r.max_matched}, {"samples", r.samples}};
   }
-  std::printf("%s}}\n", out.c_str());
+  std::printf("%s\n", out.dump().c_str());
   return 0;
 }
 
