@@ -62,5 +62,29 @@ TEST_F(System, TheBrowserConsoleShowsTheRunAcknowledgesAndSeesAServiceDie) {
   EXPECT_EQ(wait_for(console, 10s), 0) << slurp(dir_ + "/console.out");
 }
 
+// The figures' index.html (rfdi figures, from a recording of a paper scenario) loads in
+// headless Chromium: every figure it shows loads, no request fails, no console error.
+TEST_F(System, TheFiguresIndexLoadsInChromiumWithoutAnError) {
+  ASSERT_FALSE(browser_dir().empty()) << "RFDI_BROWSER_TEST (the installed tests/browser) is not set";
+  ASSERT_EQ(sim({"--config", "deploy/scenarios/paper_free_swinging.pbtxt", "--record", dir_ + "/run.mcap"},
+                dir_ + "/sim.json"),
+            0)
+      << slurp(dir_ + "/sim.out");
+  ASSERT_EQ(wait_for(helper({rfdi_bin(), "figures", dir_ + "/run.mcap", "--out", dir_ + "/figures"},
+                            dir_ + "/figures.out"),
+                     120s),
+            0)
+      << slurp(dir_ + "/figures.out");
+  const pid_t page = helper({"/usr/bin/env", "node", browser_dir() + "/check_page.mjs",
+                             "file://" + dir_ + "/figures/index.html"},
+                            dir_ + "/page.out");
+  const int status = wait_for(page, 120s);
+  const std::string out = slurp(dir_ + "/page.out");
+  ASSERT_EQ(status, 0) << out;
+  const Json seen = Json::parse(out);
+  EXPECT_GE(seen["images"].get<int>(), 5) << out;  // the residual, identification, signature, tracking, timeline
+  std::printf("figures page: %s", out.c_str());
+}
+
 }  // namespace
 }  // namespace rfdi::systest
