@@ -70,8 +70,8 @@ add_executable(browser_test system/browser_test.cc)
 target_link_libraries(browser_test PRIVATE rfdi_shm nlohmann_json::nlohmann_json GTest::gtest_main)
 add_dependencies(browser_test rfdi)
 gtest_discover_tests(browser_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "browser_test."
-                     PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>;RFDI_BROWSER_TEST=${CMAKE_BINARY_DIR}/browser"
-                     RUN_SERIAL TRUE FIXTURES_REQUIRED browser TIMEOUT 600 DISCOVERY_TIMEOUT 60)
+                     PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
+                     FIXTURES_REQUIRED browser TIMEOUT 600 DISCOVERY_TIMEOUT 60)
 # DDS Security (deploy/security/): secured runs, and participants without credentials or rights.
 add_executable(rfdi_intruder system/intruder.cc)
 target_link_libraries(rfdi_intruder PRIVATE rfdi_dds nlohmann_json::nlohmann_json)

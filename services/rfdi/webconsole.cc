@@ -314,6 +314,7 @@ int serve_web_console(const WebConsoleFlags& f) {
   sigaddset(&stop_signals, SIGINT);
   sigaddset(&stop_signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  signal(SIGPIPE, SIG_IGN);  // a browser that goes away mid-write is an error return, not our end
   Hub hub;
   std::unique_ptr<Watch> watch;
   try {

@@ -19,11 +19,12 @@ if (!url || !rfdi || !domain || !victim) {
 }
 const seen = { step: "start", errors: [] };
 const fail = (why) => { throw new Error(why); };
-const timeout = 30000;
+const timeout = 60000;  // each wait; a loaded two-core machine is slow to start Chromium
 
 const browser = await puppeteer.launch({
   executablePath: chromium,
   headless: true,
+  timeout: 180000,
   // As root, Chromium runs only without its sandbox; /dev/shm may be small in containers.
   args: ["--no-sandbox", "--disable-dev-shm-usage", "--disable-gpu"],
 });
@@ -94,6 +95,13 @@ try {
   if (seen.errors.length) fail("the page logged errors");
 } catch (e) {
   seen.failed = e.message;
+  // What the page showed then, to tell why.
+  seen.page = await browser.pages().then((p) => p[p.length - 1].evaluate(() => ({
+    conn: document.getElementById("conn").textContent,
+    services: [...document.querySelectorAll("#services tr")].map((tr) => tr.className + ": " + tr.innerText),
+    warning: document.getElementById("warning").textContent,
+    stats: window.rfdiStats,
+  }))).catch((x) => String(x));
 } finally {
   await browser.close();
 }

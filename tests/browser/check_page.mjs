@@ -14,6 +14,7 @@ const seen = { url, images: 0, broken: [], failed_requests: [], errors: [] };
 const browser = await puppeteer.launch({
   executablePath: chromium,
   headless: true,
+  timeout: 180000,  // a loaded two-core machine is slow to start Chromium
   args: ["--no-sandbox", "--disable-dev-shm-usage", "--disable-gpu", "--allow-file-access-from-files"],
 });
 try {
@@ -21,7 +22,7 @@ try {
   page.on("console", (m) => { if (m.type() === "error") seen.errors.push(m.text()); });
   page.on("pageerror", (e) => seen.errors.push(String(e)));
   page.on("requestfailed", (r) => seen.failed_requests.push(r.url() + ": " + r.failure().errorText));
-  await page.goto(url, { waitUntil: "load", timeout: 30000 });
+  await page.goto(url, { waitUntil: "load", timeout: 60000 });
   const images = await page.evaluate(() =>
     [...document.images].map((i) => ({ src: i.getAttribute("src"), ok: i.complete && i.naturalWidth > 0 })));
   seen.images = images.length;

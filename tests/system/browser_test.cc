@@ -7,23 +7,22 @@
 namespace rfdi::systest {
 namespace {
 
-std::string browser_dir() {
-  const char* d = std::getenv("RFDI_BROWSER_TEST");
-  return d != nullptr ? d : "";
-}
+// Where the fixture `browser` installed tests/browser: browser/ of the build tree, beside rfdi.
+std::string browser_dir() { return bin_dir() + "/browser"; }
 
 TEST_F(System, TheBrowserConsoleShowsTheRunAcknowledgesAndSeesAServiceDie) {
-  ASSERT_FALSE(browser_dir().empty()) << "RFDI_BROWSER_TEST (the installed tests/browser) is not set";
+  ASSERT_TRUE(std::filesystem::exists(browser_dir() + "/node_modules")) << browser_dir() << ": not installed";
   // The subject is the page, not the pace: Chromium starting on two cores can stall every
   // service for tens of milliseconds, which the default timeouts would take for a lost system
   // and stop the arm (then the injected fault would find it at rest). Seconds of slack, as the
   // sanitized suite gives, in the normal scheduling class; the page's own watch (rfdi console
   // --lost-after, 0.5 s) is unchanged.
-  const pid_t run = start_run({"--mode", "realtime", "--duration", "40", "--set", "supervisor.apply_responses=false",
+  // Long enough for a slow Chromium start; the run ends soon after the test kills the detector.
+  const pid_t run = start_run({"--mode", "realtime", "--duration", "300", "--set", "supervisor.apply_responses=false",
                                "--linger", "3", "--set", "dds.service_timeout_ms=2000", "--set",
                                "plant.command_miss_limit=100000", "--set", "realtime.policy=other"},
                               dir_ + "/run.json");
-  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 40000 steps", 60s)) << slurp(dir_ + "/run.out");
+  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 300000 steps", 60s)) << slurp(dir_ + "/run.out");
   const int port = 18000 + domain_;
   const pid_t console = helper({rfdi_bin(), "console", "--domain", std::to_string(domain_), "--port",
                                 std::to_string(port)},
@@ -35,7 +34,7 @@ TEST_F(System, TheBrowserConsoleShowsTheRunAcknowledgesAndSeesAServiceDie) {
                              "http://127.0.0.1:" + std::to_string(port) + "/", rfdi_bin(), std::to_string(domain_),
                              std::to_string(pids.at("detector"))},
                             dir_ + "/browser.out");
-  const int status = wait_for(page, 240s);
+  const int status = wait_for(page, 480s);
   const std::string out = slurp(dir_ + "/browser.out");
   ASSERT_EQ(status, 0) << out;
   std::printf("browser: %s", out.c_str());
@@ -65,7 +64,7 @@ TEST_F(System, TheBrowserConsoleShowsTheRunAcknowledgesAndSeesAServiceDie) {
 // The figures' index.html (rfdi figures, from a recording of a paper scenario) loads in
 // headless Chromium: every figure it shows loads, no request fails, no console error.
 TEST_F(System, TheFiguresIndexLoadsInChromiumWithoutAnError) {
-  ASSERT_FALSE(browser_dir().empty()) << "RFDI_BROWSER_TEST (the installed tests/browser) is not set";
+  ASSERT_TRUE(std::filesystem::exists(browser_dir() + "/node_modules")) << browser_dir() << ": not installed";
   ASSERT_EQ(sim({"--config", "deploy/scenarios/paper_free_swinging.pbtxt", "--record", dir_ + "/run.mcap"},
                 dir_ + "/sim.json"),
             0)
@@ -78,7 +77,7 @@ TEST_F(System, TheFiguresIndexLoadsInChromiumWithoutAnError) {
   const pid_t page = helper({"/usr/bin/env", "node", browser_dir() + "/check_page.mjs",
                              "file://" + dir_ + "/figures/index.html"},
                             dir_ + "/page.out");
-  const int status = wait_for(page, 120s);
+  const int status = wait_for(page, 300s);
   const std::string out = slurp(dir_ + "/page.out");
   ASSERT_EQ(status, 0) << out;
   const Json seen = Json::parse(out);

@@ -57,7 +57,7 @@ class Secured : public System {
     kill(pid, SIGTERM);
     EXPECT_EQ(wait_for(pid, 20s), 0) << slurp(out);
     const std::string text = slurp(out);
-    const auto at = text.find("{\"writers\"");
+    const auto at = text.rfind("{\"readers\"");  // its last line, one JSON object
     if (at == std::string::npos) {
       ADD_FAILURE() << "no summary from the intruder: " << text;
       return Json::object();
