@@ -28,8 +28,9 @@ if [[ "${RFDI_SANITIZE:-OFF}" == ON ]]; then
   # (the one that applies responses stays), and the fuzz pass (its harnesses are sanitized already).
   # Not yet run under the sanitizers, so left to the plain suite until they have been: the DDS
   # Security, outside-tool, recording and browser system tests (their code's unit tests do run here).
+  # The secured run across hosts passed here once (84 s) and is left to the plain suite for time.
   ctest --output-on-failure -j "$(nproc)" \
-    -E 'SmallSweep|FaultFree.NoDetectionForSeedsOneToTen|LockstepMatchesSim.*paper_|^fuzz\.|^security_test\.|^outside_test\.|^recording_test\.|^browser' "$@"
+    -E 'SmallSweep|FaultFree.NoDetectionForSeedsOneToTen|LockstepMatchesSim.*paper_|^fuzz\.|^security_test\.|^outside_test\.|^recording_test\.|^browser|SeveralHosts.*secured' "$@"
 else
   ctest --output-on-failure -j "$(nproc)" "$@"
 fi
