@@ -180,6 +180,26 @@ class SeveralHosts : public System, public ::testing::WithParamInterface<const c
     pids_.clear();
   }
 
+  // Every service stopped (the recorder too) and the attempt's files moved to attempt1/, for a
+  // second attempt; the profile, credentials and the server's output stay.
+  void restart_services() {
+    if (waitpid(pids_["recorder"], nullptr, WNOHANG) == 0) kill(pids_["recorder"], SIGTERM);
+    wait_for(pids_["recorder"], 30s);
+    for (const auto& [name, pid] : pids_) {
+      if (waitpid(pid, nullptr, WNOHANG) == 0) kill(pid, SIGTERM);
+      wait_for(pid, 10s);
+    }
+    pids_.clear();
+    const std::filesystem::path old = std::filesystem::path(dir_) / "attempt1";
+    std::filesystem::create_directory(old);
+    for (const auto& e : std::filesystem::directory_iterator(dir_)) {
+      const std::string n = e.path().filename().string();
+      if (e.is_regular_file() && n != "udp.xml" && n != "secure-hosts.xml" && n != "server.out") {
+        std::filesystem::rename(e.path(), old / e.path().filename());
+      }
+    }
+  }
+
   std::unique_ptr<Hosts> hosts_;
   std::string profile_, creds_;
   pid_t server_ = -1;
@@ -191,7 +211,18 @@ TEST_P(SeveralHosts, LockstepReportEqualsTheSimulation) {
   const std::vector<std::string> scenario = {"--config", "deploy/scenarios/fault_free.pbtxt", "--duration", "8",
                                              "--fault", "joint=2,type=free_swinging,onset=3"};
   start_services(scenario);
-  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 8000 steps", 60s)) << slurp(dir_ + "/plant.log");
+  bool started = wait_for_log(dir_ + "/plant.log", "running 8000 steps", 45s);
+  if (!started && std::string(GetParam()) == "secured") {
+    // Fast DDS 2.9.1 leaves a secured handshake unfinished now and then (README "Closed to
+    // strangers": the plant then waits for the services it names until it gives up). Seen here in
+    // one run of three across hosts. Once, the test starts the services again, and says so.
+    std::printf("secured start stuck (%s): starting again; the first attempt's files are in %s/attempt1\n",
+                slurp(dir_ + "/plant.log").substr(slurp(dir_ + "/plant.log").rfind("waiting for")).c_str(), dir_.c_str());
+    restart_services();
+    start_services(scenario);
+    started = wait_for_log(dir_ + "/plant.log", "running 8000 steps", 45s);
+  }
+  ASSERT_TRUE(started) << slurp(dir_ + "/plant.log");
   ASSERT_EQ(wait_for(pids_["recorder"], 300s), 0) << slurp(dir_ + "/recorder.out");
   ASSERT_EQ(sim(scenario, dir_ + "/sim.json"), 0) << slurp(dir_ + "/sim.out");
   const Json run = Json::parse(slurp(dir_ + "/run.json"));
@@ -229,17 +260,7 @@ TEST_P(PartitionedHosts, APartitionStopsTheArmAndLosesNoEvent) {
     ASSERT_TRUE(attempt == 1 && stalled) << "no diagnosis before the cut:\n" << slurp(dir_ + "/supervisor.log");
     std::printf("a stall of the machine stopped the arm before the partition: running again; the first "
                 "attempt's files are in %s/attempt1\n", dir_.c_str());
-    if (waitpid(pids_["recorder"], nullptr, WNOHANG) == 0) kill(pids_["recorder"], SIGTERM);
-    wait_for(pids_["recorder"], 30s);
-    stop_services();
-    const std::filesystem::path old = std::filesystem::path(dir_) / "attempt1";
-    std::filesystem::create_directory(old);
-    for (const auto& e : std::filesystem::directory_iterator(dir_)) {
-      const std::string n = e.path().filename().string();
-      if (e.is_regular_file() && n != "udp.xml" && n != "server.out") {
-        std::filesystem::rename(e.path(), old / e.path().filename());
-      }
-    }
+    restart_services();
   }
   const int64_t t_cut = mono_ns();
   ASSERT_EQ(hosts_->partition(true), 0) << slurp(dir_ + "/partition.out");
