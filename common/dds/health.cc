@@ -12,6 +12,18 @@
 #include "idl/rfdiPubSubTypes.h"
 
 namespace rfdi::dds {
+
+const char* service_state_name(msg::ServiceState s) {
+  switch (s) {
+    case msg::STARTING: return "starting";
+    case msg::READY: return "ready";
+    case msg::RUNNING: return "running";
+    case msg::FINISHED: return "finished";
+    case msg::SHUTTING_DOWN: return "stopping";
+    case msg::FAILED: return "failed";
+  }
+  return "?";
+}
 namespace {
 
 // Resident set size from /proc/self/statm (pages), in kB; 0 if it cannot be read.

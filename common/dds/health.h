@@ -16,6 +16,10 @@
 
 namespace rfdi::dds {
 
+// A heartbeat's state as users see it: "starting", "ready", "running", "finished", "stopping",
+// "failed" (rfdi top, rfdi console).
+[[nodiscard]] const char* service_state_name(msg::ServiceState s);
+
 class HealthWriter {
  public:
   HealthWriter(Node& node, const std::string& name, double period_s);

@@ -85,6 +85,15 @@ config::Config& loaded_config() {
 
 const config::Config& service_config() { return loaded_config(); }
 
+sigset_t block_stop_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  return set;
+}
+
 int service_main(int argc, char** argv, const std::string& name,
                  const std::function<void(CLI::App&)>& extra, const ServiceFactory& make) {
   CLI::App app{"rfdi-" + name + ": the " + name + " service of rfdi"};
@@ -112,11 +121,7 @@ int service_main(int argc, char** argv, const std::string& name,
   }
   // Signals go to one thread, which asks the service to stop; every other thread (Fast DDS's
   // included, created later) has them blocked.
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGINT);
-  sigaddset(&set, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  const sigset_t set = block_stop_signals();
   std::shared_ptr<spdlog::logger> log;
   try {
     log = make_logger(name, log_json);

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <signal.h>
 #include <functional>
 #include <memory>
 #include <string>
@@ -46,6 +47,10 @@ class Service {
 
 using ServiceFactory = std::function<std::unique_ptr<Service>(
     const SystemParams&, std::shared_ptr<spdlog::logger>, CLI::App&)>;
+
+// Blocks SIGINT and SIGTERM in the calling thread, before any other starts (threads inherit the
+// mask), and returns the set for the one thread that sigwait()s for them.
+sigset_t block_stop_signals();
 
 // main() of a service: `extra` may add service-specific flags before parsing.
 int service_main(int argc, char** argv, const std::string& name,

@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/dds/health.h"
 #include "common/dds/names.h"
 #include "common/dds/node.h"
 #include "common/dds/security.h"
@@ -438,17 +439,6 @@ int echo_topic(const InspectFlags& f) {
 
 namespace {
 
-const char* state_name(msg::ServiceState s) {
-  switch (s) {
-    case msg::STARTING: return "starting";
-    case msg::READY: return "ready";
-    case msg::RUNNING: return "running";
-    case msg::FINISHED: return "finished";
-    case msg::SHUTTING_DOWN: return "stopping";
-    case msg::FAILED: return "FAILED";
-  }
-  return "?";
-}
 
 struct Seen {
   msg::Heartbeat beat;
@@ -507,7 +497,7 @@ void print_frame(const std::map<std::string, Seen>& seen, Clock::time_point now,
     char alive[16];
     std::snprintf(alive, sizeof alive, "%s", age < 1.0 ? "yes" : "NO");
     std::printf("%-11s %-9s %-6s %9.0f %10lld %8llu %8llu %8llu %8.0f %6.1f %7.1f  %u@%s%s%s\n",
-                name.c_str(), state_name(s.beat.state()), alive, rate,
+                name.c_str(), dds::service_state_name(s.beat.state()), alive, rate,
                 static_cast<long long>(s.beat.last_step()),
                 static_cast<unsigned long long>(s.beat.rejected()),
                 static_cast<unsigned long long>(s.beat.undecodable()),

@@ -15,11 +15,13 @@
 #include <thread>
 #include <vector>
 
+#include "common/dds/health.h"
 #include "common/dds/names.h"
 #include "common/dds/node.h"
 #include "common/dds/security.h"
 #include "common/dds/translate.h"
 #include "idl/rfdiPubSubTypes.h"
+#include "services/common/service.h"
 #include "services/rfdi/webconsole_page.h"
 // Last: a header it includes defines a macro that Eigen's headers (above) use as a name.
 #include <httplib.h>
@@ -92,17 +94,6 @@ class Hub {
   bool stopping_ = false;
 };
 
-const char* state_name(msg::ServiceState s) {
-  switch (s) {
-    case msg::STARTING: return "starting";
-    case msg::READY: return "ready";
-    case msg::RUNNING: return "running";
-    case msg::FINISHED: return "finished";
-    case msg::SHUTTING_DOWN: return "stopping";
-    case msg::FAILED: return "failed";
-  }
-  return "?";
-}
 
 template <typename V>
 Json array_of(const V& v, int n) {
@@ -196,7 +187,7 @@ class Watch {
     dds::drain(state_r_, st, [&](const msg::JointState& m) {
       const int n = static_cast<int>(m.q().size());
       JointSample s;
-      if (n < 1 || n > kMaxJoints || !dds::from_msg(m, n, s).empty()) return reject("state");
+      if (n < 1 || n > kMaxJoints || !dds::from_msg(m, n, s).empty()) return reject();
       n_ = n;
       if (s.k > 0) dt_ = s.t / static_cast<double>(s.k);
       if (s.k % kEvery != 0) return;
@@ -207,7 +198,7 @@ class Watch {
     msg::Residual res;
     dds::drain(residual_r_, res, [&](const msg::Residual& m) {
       DetectorResult r;
-      if (!dds::from_msg(m, n_, r).empty() || static_cast<int>(m.mu().size()) != n_) return reject("residual");
+      if (!dds::from_msg(m, n_, r).empty() || static_cast<int>(m.mu().size()) != n_) return reject();
       if (r.k % kEvery != 0 && !std::any_of(r.new_detection.begin(), r.new_detection.end(), [](bool b) { return b; })) {
         return;
       }
@@ -219,19 +210,19 @@ class Watch {
     msg::FaultDiagnosis dg;
     dds::drain(diagnosis_r_, dg, [&](const msg::FaultDiagnosis& m) {
       Diagnosis d;
-      if (!dds::from_msg(m, n_, d).empty()) return reject("diagnosis");
+      if (!dds::from_msg(m, n_, d).empty()) return reject();
       hub_.publish("diagnosis", diagnosis_json(d), "diagnosis/" + std::to_string(d.joint));
     });
     msg::AccommodationCommand ac;
     dds::drain(accommodation_r_, ac, [&](const msg::AccommodationCommand& m) {
       dds::AccommodationEvent e;
-      if (!dds::from_msg(m, n_, e).empty()) return reject("accommodation");
+      if (!dds::from_msg(m, n_, e).empty()) return reject();
       hub_.publish("accommodation", accommodation_json(e, n_), "accommodation");
     });
     msg::Alert al;
     dds::drain(alert_r_, al, [&](const msg::Alert& m) {
       dds::AlertEvent e;
-      if (!dds::from_msg(m, n_, e).empty()) return reject("alert");
+      if (!dds::from_msg(m, n_, e).empty()) return reject();
       char key[32];
       std::snprintf(key, sizeof key, "alert/%020llu", static_cast<unsigned long long>(e.alert.id));
       hub_.publish("alert", alert_json(e), key);
@@ -239,7 +230,7 @@ class Watch {
     msg::Heartbeat hb;
     dds::drain(health_r_, hb, [&](const msg::Heartbeat& m) {
       const std::string name = m.name().to_string();
-      if (name.empty() || name.size() > 32) return reject("health");
+      if (name.empty() || name.size() > 32) return reject();
       seen_[name] = {m, Clock::now()};
     });
   }
@@ -250,7 +241,7 @@ class Watch {
       const double age = std::chrono::duration<double>(now - s.at).count();
       const bool done = s.beat.state() == msg::FINISHED || s.beat.state() == msg::SHUTTING_DOWN;
       list.push_back({{"name", name},
-                      {"state", state_name(s.beat.state())},
+                      {"state", dds::service_state_name(s.beat.state())},
                       {"alive", age <= f_.lost_after_s},
                       {"ended", done},
                       {"age_s", age},
@@ -262,7 +253,7 @@ class Watch {
     hub_.publish("services", {{"services", list}, {"malformed", malformed_}}, "services");
   }
 
-  void reject(const char*) { ++malformed_; }
+  void reject() { ++malformed_; }
 
   static constexpr int64_t kEvery = 20;  // streams shown at 50 Hz of the run's time
   struct Seen {
@@ -309,11 +300,7 @@ int serve_web_console(const WebConsoleFlags& f) {
   }
   // SIGINT and SIGTERM are taken by one thread (sigwait), which stops the server: blocked here,
   // before any thread starts, so every thread inherits the mask.
-  sigset_t stop_signals;
-  sigemptyset(&stop_signals);
-  sigaddset(&stop_signals, SIGINT);
-  sigaddset(&stop_signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  const sigset_t stop_signals = block_stop_signals();
   signal(SIGPIPE, SIG_IGN);  // a browser that goes away mid-write is an error return, not our end
   Hub hub;
   std::unique_ptr<Watch> watch;

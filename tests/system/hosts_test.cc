@@ -12,8 +12,6 @@
 // Without a discovery server the services use the built-in default profile (shared memory and
 // UDP, multicast discovery); with one, deploy/dds/udp.xml pointed at the server in b; secured,
 // deploy/dds/secure.xml with the hosts' addresses as its initial peers.
-#include <sys/stat.h>
-
 #include "tests/system/harness.h"
 
 namespace rfdi::systest {
