@@ -25,12 +25,12 @@ if [[ "${RFDI_SANITIZE:-OFF}" == ON ]]; then
   # The sanitizers look for memory and undefined-behaviour errors in every path; repeating a path
   # finds nothing new. Left to the plain suite: the standard sweep sample (the determinism test runs
   # the same code), the fault-free scenario over ten seeds, three of the four lockstep scenarios
-  # (the one that applies responses stays), and the fuzz pass (its harnesses are sanitized already).
-  # Not yet run under the sanitizers, so left to the plain suite until they have been: the DDS
-  # Security, outside-tool, recording and browser system tests (their code's unit tests do run here).
-  # The secured run across hosts passed here once (84 s) and is left to the plain suite for time.
+  # (the one that applies responses stays), the run through a discovery server (the services' code
+  # is that of the other runs; the server is Fast DDS's), and the plant's accuracy against a fine
+  # step (plant_test runs the same integrator). Not built here at all (tests/CMakeLists.txt says
+  # why): the several-hosts, DDS Security, outside-tool, recording, browser and fuzz suites.
   ctest --output-on-failure -j "$(nproc)" \
-    -E 'SmallSweep|FaultFree.NoDetectionForSeedsOneToTen|LockstepMatchesSim.*paper_|^fuzz\.|^security_test\.|^outside_test\.|^recording_test\.|^browser|SeveralHosts.*secured' "$@"
+    -E 'SmallSweep|FaultFree.NoDetectionForSeedsOneToTen|LockstepMatchesSim.*paper_|DiscoveryServerRunMatchesSim|^plant_accuracy_test\.' "$@"
 else
   ctest --output-on-failure -j "$(nproc)" "$@"
 fi

@@ -46,6 +46,21 @@ add_dependencies(system_test rfdi rfdi_rogue)
 gtest_discover_tests(system_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "system_test."
                      PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
                      TIMEOUT 600 DISCOVERY_TIMEOUT 60)
+# Left out of a sanitized build (deploy/test.sh --sanitize), so as not to build what it does not
+# run: the several-hosts tests run the services' code that system_test runs (what they add is Fast
+# DDS's UDP between namespaces); the recording, browser, DDS Security and outside-tool suites have
+# not been run under the sanitizers yet (their code's unit tests are); the fuzz harnesses are
+# sanitized in a clang build of their own.
+if(RFDI_SANITIZE)
+  return()
+endif()
+# Several hosts: three network namespaces joined by veth (as root; skipped otherwise).
+add_executable(hosts_test system/hosts_test.cc)
+target_link_libraries(hosts_test PRIVATE rfdi_shm nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(hosts_test rfdi)
+gtest_discover_tests(hosts_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "hosts_test."
+                     PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
+                     TIMEOUT 600 DISCOVERY_TIMEOUT 60)
 # Recordings (--record) read by an independent reader: the TypeScript MCAP library and OMG IDL
 # decoder of tests/mcap-reader/, installed by npm ci into mcap-reader/ of the build tree (the
 # fixture mcap_reader; node_modules never in the source tree).
@@ -79,13 +94,6 @@ add_executable(security_test system/security_test.cc)
 target_link_libraries(security_test PRIVATE rfdi_shm nlohmann_json::nlohmann_json GTest::gtest_main)
 add_dependencies(security_test rfdi rfdi_intruder)
 gtest_discover_tests(security_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "security_test."
-                     PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
-                     TIMEOUT 600 DISCOVERY_TIMEOUT 60)
-# Several hosts: three network namespaces joined by veth (as root; skipped otherwise).
-add_executable(hosts_test system/hosts_test.cc)
-target_link_libraries(hosts_test PRIVATE rfdi_shm nlohmann_json::nlohmann_json GTest::gtest_main)
-add_dependencies(hosts_test rfdi)
-gtest_discover_tests(hosts_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "hosts_test."
                      PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE
                      TIMEOUT 600 DISCOVERY_TIMEOUT 60)
 # Outside readers and writers against the running system: the Cyclone DDS program of

@@ -86,10 +86,14 @@ TEST_F(System, DiscoveryServerRunMatchesSim) {
 // --- realtime ---------------------------------------------------------------------------------
 
 TEST_F(System, RealtimeFreeSwingingMeetsTheTargets) {
-  const int status = wait_for(
-      start_run({"--config", "deploy/scenarios/paper_free_swinging.pbtxt", "--mode", "realtime"},
-                     dir_ + "/run.json"),
-      300s);
+  // Sanitized, the targets are not checked (below), only that a realtime run with the fault
+  // completes: 15 s of it, not the paper's 60.
+  std::vector<std::string> args = {"--config", "deploy/scenarios/paper_free_swinging.pbtxt", "--mode", "realtime"};
+  if (sanitized()) {
+    args = with_sanitized_slack({"--mode", "realtime", "--duration", "15", "--fault",
+                                 "joint=2,type=free_swinging,onset=3"});
+  }
+  const int status = wait_for(start_run(args, dir_ + "/run.json"), 300s);
   ASSERT_EQ(status, 0) << slurp(dir_ + "/run.out");
   const Json r = Json::parse(slurp(dir_ + "/run.json"));
   EXPECT_EQ(r["mode"], "realtime");
@@ -262,11 +266,17 @@ TEST_F(System, RoguePublisherChangesNothingAndIsCounted) {
 // --- operators ---------------------------------------------------------------------------------
 
 TEST_F(System, AlertsShownToALateConsoleAndAcknowledged) {
-  const pid_t run = start_run(with_sanitized_slack({"--mode", "realtime", "--duration", "12", "--fault",
+  // The run must outlast three console commands started one after another; sanitized, each takes
+  // seconds to start and match, so the run is given 30 s there.
+  const std::string duration = sanitized() ? "30" : "15";
+  const pid_t run = start_run(with_sanitized_slack({"--mode", "realtime", "--duration", duration, "--fault",
                                                     "joint=2,type=free_swinging,onset=1", "--set",
                                                     "supervisor.apply_responses=false"}),
                               dir_ + "/run.json");
+  const int64_t t0 = mono_ns();
+  const auto since = [t0] { return (mono_ns() - t0) * 1e-9; };
   ASSERT_TRUE(wait_for_log(dir_ + "/supervisor.log", "alert 2 ", 60s)) << slurp(dir_ + "/run.out");
+  std::printf("CONSOLE alert 2 at %.1f s\n", since());
   const std::string d = std::to_string(domain_);
   ASSERT_EQ(wait_for(helper({rfdi_bin(), "alerts", "--domain", d}, dir_ + "/alerts1.out"), 30s), 0)
       << slurp(dir_ + "/alerts1.out");
@@ -274,13 +284,16 @@ TEST_F(System, AlertsShownToALateConsoleAndAcknowledged) {
   EXPECT_NE(before.find("#1 "), std::string::npos) << before;
   EXPECT_NE(before.find("#2 "), std::string::npos) << before;
   EXPECT_NE(before.find("unacknowledged"), std::string::npos) << before;
+  std::printf("CONSOLE alerts listed at %.1f s\n", since());
   ASSERT_EQ(wait_for(helper({rfdi_bin(), "ack", "1", "--who", "tester", "--domain", d},
                            dir_ + "/ack.out"),
                      30s),
             0)
       << slurp(dir_ + "/ack.out");
   EXPECT_NE(slurp(dir_ + "/ack.out").find("alert 1 acknowledged by tester"), std::string::npos);
-  ASSERT_EQ(wait_for(helper({rfdi_bin(), "alerts", "--domain", d}, dir_ + "/alerts2.out"), 30s), 0);
+  std::printf("CONSOLE acknowledged at %.1f s (run of %s s)\n", since(), duration.c_str());
+  ASSERT_EQ(wait_for(helper({rfdi_bin(), "alerts", "--domain", d}, dir_ + "/alerts2.out"), 30s), 0)
+      << slurp(dir_ + "/alerts2.out") << "\nrun:\n" << slurp(dir_ + "/run.out");
   const std::string after = slurp(dir_ + "/alerts2.out");
   const auto first = after.find("#1 ");
   ASSERT_NE(first, std::string::npos) << after;
