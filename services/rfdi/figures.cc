@@ -28,6 +28,7 @@
 #include "common/dds/translate.h"
 #include "common/record/mcap_reader.h"
 #include "common/record/recording.h"
+#include "services/rfdi/replay.h"
 
 namespace rfdi {
 namespace {
@@ -140,6 +141,8 @@ struct Recorded {
   // they came), or a second sample of one step. The first reason.
   uint64_t skipped = 0;
   std::string skipped_why;
+  // Where a recording cut off stops ("" if whole): then `report` is a replay's.
+  std::string cut;
 
   void skip(record::Channel c, const std::string& why) {
     if (skipped++ == 0) skipped_why = std::string(record::spec(c).topic) + ": " + why;
@@ -255,11 +258,9 @@ Recorded read_recording(const std::string& path) {
   } catch (const mcap::McapError& e) {
     throw BadInput(e.what());
   }
-  if (!s.complete) {
-    throw BadInput("the recording is cut off (" +
-                   (s.chunks.empty() ? std::string("no whole chunk")
-                                     : "read up to chunk " + std::to_string(s.chunks.size())) +
-                   "): " + s.stopped + "; it has no report: `rfdi mcap-info` shows what it holds");
+  if (!s.complete && s.chunks.empty()) {
+    throw BadInput("the recording is cut off before its first whole chunk (" + s.stopped +
+                   "): it holds no samples; `rfdi mcap-info` shows what it holds");
   }
   if (!s.problems.empty()) {
     throw BadInput("the recording is damaged: " + s.problems.front() +
@@ -276,16 +277,30 @@ Recorded read_recording(const std::string& path) {
     }
   }
   const mcap::AttachmentInfo* report = attachment(s, "report.json");
-  if (report == nullptr) throw BadInput("the recording holds no report.json");
-  try {
-    r.report = Json::parse(report->data);
-  } catch (const Json::exception& e) {
-    throw BadInput(std::string("its report.json is not JSON: ") + e.what());
+  if (!s.complete) {
+    // The recorder writes the report last: a recording cut off has none. Its events are those a
+    // replay with its own settings gives up to where it stops (what the live services gave, for
+    // a lockstep run; the README's "Replay" says when a realtime run's may differ).
+    r.cut = "incomplete: read up to its chunk " + std::to_string(s.chunks.size()) + ", then " + s.stopped;
+    try {
+      r.report = replayed_report(path);
+    } catch (const std::exception& e) {
+      throw BadInput("the recording is " + r.cut + " and has no report; replaying it to make one failed: " +
+                     e.what());
+    }
+  } else if (report == nullptr) {
+    throw BadInput("the recording holds no report.json");
+  } else {
+    try {
+      r.report = Json::parse(report->data);
+    } catch (const Json::exception& e) {
+      throw BadInput(std::string("its report.json is not JSON: ") + e.what());
+    }
   }
   try {
     check_report(r.report);
   } catch (const BadInput& e) {
-    throw BadInput(std::string("its report.json: ") + e.what());
+    throw BadInput(std::string(r.cut.empty() ? "its report.json: " : "the replay's report: ") + e.what());
   }
   if (const auto* c = attachment(s, "config.pbtxt")) r.config_text = c->data;
   for (const auto& m : s.metadata) {
@@ -322,7 +337,8 @@ Recorded read_recording(const std::string& path) {
   } catch (const mcap::McapError& e) {
     throw BadInput(e.what());
   }
-  if (!s.complete) throw BadInput("the recording changed while it was read: " + s.stopped);
+  const bool cut = !r.cut.empty();
+  if (s.complete == cut) throw BadInput("the recording changed while it was read: " + s.stopped);
   r.messages = s.messages;
   return r;
 }
@@ -919,6 +935,11 @@ std::string index_html(const std::string& source, const Json& r, const Recorded*
       o << "; " << rec->skipped << " samples left out (first: " << html(rec->skipped_why) << ")";
     }
   }
+  if (rec != nullptr && !rec->cut.empty()) {
+    o << ".</p>\n<p class=\"cut\"><strong>The recording is " << html(rec->cut)
+      << ".</strong> It holds no report: the events and numbers here are those of a replay of it "
+         "with its own settings (<code>rfdi replay</code>), up to where it stops";
+  }
   o << ". <a href=\"report.json\">report.json</a>"
     << (rec != nullptr && !rec->config_text.empty() ? " · <a href=\"config.pbtxt\">config.pbtxt</a>"
                                                     : "")
@@ -1207,6 +1228,11 @@ int draw_figures(const FiguresFlags& flags) {
     }
   } catch (const BadInput& e) {
     return fail(2, in + ": " + e.what());
+  }
+  if (rec && !rec->cut.empty()) {
+    std::cerr << "rfdi figures: " << in << ": the recording is " << rec->cut
+              << "; it holds no report: its events are a replay's with its own settings, up to step "
+              << (rec->report["steps"].get<int64_t>() - 1) << "\n";
   }
   if (rec && rec->skipped != 0) {
     std::cerr << "rfdi figures: " << in << ": left out " << rec->skipped

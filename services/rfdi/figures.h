@@ -18,6 +18,10 @@
 //                 responses (accommodation: action, applied or advisory) and alerts.
 // A report alone holds no time series: only the timeline is drawn, and index.html says which
 // figures need a recording.
+// A recording cut off (a killed recorder, a truncated copy) or damaged (a chunk whose CRC fails)
+// is drawn up to its last whole chunk before that, as the MCAP scan reads it. It holds no report (the recorder writes it last): the events and numbers are then those of a
+// replay of the recording with its own settings up to there (replayed_report, rfdi replay), and
+// index.html and stderr say so.
 //
 // DIR gets, per figure, NAME.dat (the data, documented in its header), NAME.gp (the gnuplot
 // script; `gnuplot NAME.gp` in DIR draws it again) and NAME.png and NAME.svg; and index.html,
@@ -40,8 +44,8 @@ struct FiguresFlags {
 CLI::App* add_figures_command(CLI::App& app, FiguresFlags& f);
 
 // Draws the figures. Exit status: 0 written; 2 bad input, nothing written (an input that is
-// neither a whole rfdi recording nor a report, naming the file and what is wrong, e.g. a
-// recording cut off; an --out that cannot be written or holds something else); 1 a run-time
+// neither an rfdi recording nor a report, naming the file and what is wrong, e.g. a recording
+// damaged or cut off before its first whole chunk; an --out that cannot be written or holds something else); 1 a run-time
 // failure, nothing written (gnuplot not found in PATH, or gnuplot failing: its messages are
 // printed).
 int draw_figures(const FiguresFlags& f);

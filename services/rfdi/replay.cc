@@ -168,7 +168,51 @@ std::string divergence_text(const Divergence& d, double dt, int64_t replayed) {
   return s;
 }
 
+// A replay of a whole recording: the replay itself (what it compared), what was read, where the
+// commands part, and the report as rfdi sim writes it.
+struct ReplayRun {
+  std::unique_ptr<Replay> replay;
+  record::StepsRead read;
+  Divergence divergence;
+  Json report;
+};
+
+// Replays `file` (read as `in` says) with `p`, each step to `trace` if given.
+ReplayRun replay_steps(const std::string& file, const record::RecordingInfo& in,
+                       const SystemParams& p, const std::string& mode, TraceWriter* trace) {
+  ReplayRun run;
+  run.replay = std::make_unique<Replay>(p);
+  Replay& replay = *run.replay;
+  std::array<FaultClass, kMaxJoints> classes{};
+  const auto t0 = std::chrono::steady_clock::now();
+  run.read = record::read_steps(
+      file, p, in.scan.complete, [&](const FaultSpec& x) { replay.add_fault(x); },
+      [&](const RecordedStep& r) {
+        const ReplayStepView v = replay.step(r);
+        if (trace) {
+          for (int i = 0; i < r.sample.q.size(); ++i) classes[i] = v.supervisor.current_class(i);
+          trace->write({r.sample, r.truth, r.cmd, v.detection, v.signature, classes.data()});
+        }
+      });
+  // Acknowledgements change only the alerts' flag: applied once every alert is raised.
+  for (const uint64_t id : run.read.acks) (void)replay.acknowledge(id);
+  run.divergence = replay.divergence(run.read.commands);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const int64_t steps = replay.last_step() + 1;
+  const Estimators& est = replay.estimators();
+  run.report = make_report(p, mode, steps, replay.evaluator(), est.supervisor().record(),
+                           est.identifier().method(), {wall, steps * p.dt, {}});
+  return run;
+}
+
 }  // namespace
+
+Json replayed_report(const std::string& file) {
+  const record::RecordingInfo in = record::read_info(file);
+  if (!in.rfdi) throw ConfigError(file + ": not an rfdi recording (its channels are not rfdi's topics)");
+  const ReplayConfig rc = replay_config(in, {}, {}, "replay");
+  return replay_steps(file, in, rc.p, in.value("mode").empty() ? "replay" : in.value("mode"), nullptr).report;
+}
 
 std::vector<std::string> differing_fields(const config::Config& a, const config::Config& b) {
   std::vector<std::string> out;
@@ -270,27 +314,12 @@ int replay_recording(const ReplayFlags& f) {
   try {
     std::unique_ptr<TraceWriter> trace;
     if (!f.trace.empty()) trace = std::make_unique<TraceWriter>(f.trace, p.plant.q0.size());
-    Replay replay(p);
-    std::array<FaultClass, kMaxJoints> classes{};
-    const auto t0 = std::chrono::steady_clock::now();
-    const record::StepsRead read = record::read_steps(
-        f.file, p, in.scan.complete, [&](const FaultSpec& x) { replay.add_fault(x); },
-        [&](const RecordedStep& r) {
-          const ReplayStepView v = replay.step(r);
-          if (trace) {
-            for (int i = 0; i < r.sample.q.size(); ++i) classes[i] = v.supervisor.current_class(i);
-            trace->write({r.sample, r.truth, r.cmd, v.detection, v.signature, classes.data()});
-          }
-        });
-    // Acknowledgements change only the alerts' flag: applied once every alert is raised.
-    for (const uint64_t id : read.acks) (void)replay.acknowledge(id);
-    const Divergence div = replay.divergence(read.commands);
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const ReplayRun run = replay_steps(f.file, in, p, mode, trace.get());
     if (trace) trace->finish();
-    const int64_t steps = replay.last_step() + 1;
-    const Estimators& est = replay.estimators();
-    Json report = make_report(p, mode, steps, replay.evaluator(), est.supervisor().record(),
-                              est.identifier().method(), {wall, steps * p.dt, {}});
+    const Replay& replay = *run.replay;
+    const record::StepsRead& read = run.read;
+    const Divergence& div = run.divergence;
+    Json report = run.report;
 
     // The recorded report, compared where the replay must give it.
     std::vector<std::string> report_diff;

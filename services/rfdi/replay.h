@@ -24,6 +24,7 @@
 #include "common/config/rfdi_config.pb.h"
 #include "common/config/system_params.h"
 #include "common/record/replay_reader.h"
+#include "common/report/report.h"
 
 namespace rfdi {
 
@@ -57,5 +58,11 @@ struct ReplayConfig {
                                          const std::vector<std::string>& configs,
                                          const std::vector<std::string>& sets,
                                          const std::string& who);
+
+// The report of the recording `file` replayed with its own settings, as `rfdi replay FILE` writes
+// it but without the "replay" section; of a recording cut off, the report of the steps up to its
+// last whole chunk (what `rfdi figures` draws a cut recording's events from). Throws
+// mcap::McapError (not a readable recording) and ConfigError (not rfdi's, or no configuration).
+[[nodiscard]] Json replayed_report(const std::string& file);
 
 }  // namespace rfdi

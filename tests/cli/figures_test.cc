@@ -332,6 +332,56 @@ TEST_F(Figures, AReportAloneDrawsTheTimeline) {
   }
 }
 
+// A recording cut off mid-way (a killed run, a truncated copy) has no report: it is drawn up to
+// its last whole chunk, with the events of a replay (rfdi replay, run here as a second
+// computation); its residual data is the whole recording's, row for row, up to there.
+TEST_F(Figures, ACutRecordingIsDrawnUpToItsLastWholeChunkWithAReplaysEvents) {
+  const std::string bytes = read(mcap_);
+  const fs::path cut = dir_ / "cut.mcap";
+  std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() * 3 / 4);
+  const fs::path whole_out = dir_ / "whole", cut_out = dir_ / "figures";
+  ASSERT_EQ(rfdi("figures " + mcap_.string() + " --out " + whole_out.string()).status, 0);
+  const Result r = rfdi("figures " + cut.string() + " --out " + cut_out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("the recording is incomplete: read up to its chunk 3, then the file ends"), std::string::npos) << r.output;
+  for (const char* name : kFigures) expect_png_and_svg(cut_out, name);
+
+  const auto whole = rows(whole_out / "residual.dat"), part = rows(cut_out / "residual.dat");
+  ASSERT_GT(part.size(), 1000u);
+  ASSERT_LT(part.size(), whole.size());
+  for (size_t k = 0; k < part.size(); ++k) ASSERT_EQ(part[k], whole[k]) << "row " << k;
+
+  // Its report is the replay's of the same file, and says less than the whole run's: of the
+  // chunks of 1 s each, three are whole, so the joint 1 fault at 2 s is detected before the cut
+  // and the joint 2 fault at 3 s is not.
+  const Result replay = rfdi("replay " + cut.string() + " --report " + (dir_ / "replay.json").string());
+  ASSERT_EQ(replay.status, 0) << replay.output;
+  nlohmann::json replayed = nlohmann::json::parse(read(dir_ / "replay.json"));
+  replayed.erase("replay");
+  nlohmann::json drawn = nlohmann::json::parse(read(cut_out / "report.json"));
+  for (auto* j : {&replayed, &drawn}) j->erase("timing");
+  EXPECT_EQ(drawn, replayed);
+  ASSERT_EQ(drawn["steps"].get<int64_t>(), static_cast<int64_t>(part.size()));
+  ASSERT_EQ(report_json_["detections"].size(), 2u) << report_json_["detections"].dump();
+  ASSERT_EQ(drawn["detections"].size(), 1u) << drawn["detections"].dump() << " in " << part.size() << " steps";
+  EXPECT_EQ(drawn["detections"][0], report_json_["detections"][0]);
+
+  // A byte flipped inside the second chunk: drawn up to the first, naming the damage.
+  std::string flipped = bytes;
+  flipped[bytes.size() / 3] ^= 0x55;
+  const fs::path damaged = dir_ / "damaged.mcap";
+  std::ofstream(damaged, std::ios::binary) << flipped;
+  const Result d = rfdi("figures " + damaged.string() + " --out " + (dir_ / "damaged").string());
+  EXPECT_EQ(d.status, 0) << d.output;
+  EXPECT_NE(d.output.find("the recording is incomplete: read up to its chunk 1, then chunk 2 at offset"),
+            std::string::npos)
+      << d.output;
+  EXPECT_NE(d.output.find("CRC mismatch"), std::string::npos) << d.output;
+  const std::string index = read(cut_out / "index.html");
+  EXPECT_NE(index.find("The recording is incomplete: read up to its chunk 3"), std::string::npos);
+  EXPECT_NE(index.find("a replay of it with its own settings"), std::string::npos);
+}
+
 TEST_F(Figures, BadInputIsNamedAndWritesNothing) {
   const fs::path out = dir_ / "figures";
   auto bad = [&](const std::string& input, const std::string& message) {
@@ -342,23 +392,11 @@ TEST_F(Figures, BadInputIsNamedAndWritesNothing) {
   };
   bad((dir_ / "missing.mcap").string(), "No such file or directory");
   bad(dir_.string(), "is a directory");
-  // A recording cut off mid-way (a killed run): its report is missing.
+  // A recording cut off before its first whole chunk: no samples to draw.
   const std::string bytes = read(mcap_);
   const fs::path cut = dir_ / "cut.mcap";
-  std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
-  bad(cut.string(), "the recording is cut off");
-  // Damaged: a byte flipped inside a chunk.
-  std::string flipped = bytes;
-  flipped[bytes.size() / 3] ^= 0x55;
-  const fs::path damaged = dir_ / "damaged.mcap";
-  std::ofstream(damaged, std::ios::binary) << flipped;
-  {
-    const Result r = rfdi("figures " + damaged.string() + " --out " + out.string());
-    EXPECT_EQ(r.status, 2) << r.output;
-    EXPECT_NE(r.output.find(damaged.string() + ": the recording is"), std::string::npos)
-        << r.output;
-    expect_nothing_written(out);
-  }
+  std::ofstream(cut, std::ios::binary) << bytes.substr(0, 2000);
+  bad(cut.string(), "the recording is cut off before its first whole chunk");
   const fs::path garbage = dir_ / "garbage.bin";
   std::ofstream(garbage) << "not a recording\n";
   bad(garbage.string(), "neither an MCAP recording nor a JSON report");
