@@ -119,8 +119,11 @@ TEST_F(Recording, LockstepRunRecordingIsTheSimulationsByteForByte) {
 }
 
 // Realtime: the recorder keeps up at 1 kHz (every state recorded), and what it recorded is what it
-// reported (whatever a loaded machine made of the run: the events are not checked for).
-TEST_F(Recording, RealtimeRunRecordsEveryStep) {
+// reported (whatever a loaded machine made of the run: the events are not checked for). Replayed
+// with its own settings, the recording gives the live run's residuals, signatures and report:
+// the services' outputs depend on the samples they took, not on when they came. A run in which a
+// service dropped or missed a sample is replayed as recorded, and the replay must say so.
+TEST_F(Recording, RealtimeRunRecordsEveryStepAndReplaysToItsLiveReport) {
   const pid_t run = start_run(
       with(kScenario, {"--mode", "realtime", "--record", dir_ + "/rt.mcap"}), dir_ + "/rt.json");
   ASSERT_EQ(wait_for(run, 120s), 0) << slurp(dir_ + "/run.out");
@@ -129,6 +132,35 @@ TEST_F(Recording, RealtimeRunRecordsEveryStep) {
                    "check"),
             0)
       << out("check");
+
+  ASSERT_EQ(rfdi({"replay", dir_ + "/rt.mcap", "--report", dir_ + "/replay.json"}, "replay"), 0)
+      << out("replay");
+  const Json live = Json::parse(slurp(dir_ + "/rt.json"));
+  const Json replayed = Json::parse(slurp(dir_ + "/replay.json"));
+  const Json& r = replayed["replay"];
+  EXPECT_EQ(r["recorded_mode"], "realtime");
+  EXPECT_EQ(r["steps_replayed"], kSteps) << r.dump();
+  EXPECT_EQ(r["residuals_equal"]["compared"], kSteps) << r.dump();
+  EXPECT_EQ(r["signatures_equal"]["compared"], kSteps) << r.dump();
+  int64_t dropped = 0;
+  for (const auto& [service, n] : live["timing"]["inputs_dropped"].items()) dropped += n.get<int64_t>();
+  const int64_t gaps = live["timing"]["steps_lost"].get<int64_t>() + live["timing"]["steps_filled_in"].get<int64_t>();
+  if (dropped == 0 && gaps == 0) {
+    EXPECT_EQ(r["residuals_equal"]["equal"], kSteps) << r.dump();
+    EXPECT_EQ(r["signatures_equal"]["equal"], kSteps) << r.dump();
+    EXPECT_TRUE(r["matches_recorded_report"].get<bool>()) << out("replay");
+    EXPECT_NE(out("replay").find("the report equals the recording's report.json"), std::string::npos)
+        << out("replay");
+    const Json a = without_run_fields(live);
+    Json b = without_run_fields(replayed);
+    b.erase("replay");
+    EXPECT_EQ(a, b) << first_difference(a, b);
+  } else {
+    // Not the subject here, but what the replay must then say: where the live services saw less.
+    std::printf("RECORDING realtime run dropped %lld samples, %lld steps with gaps: compared as said\n",
+                static_cast<long long>(dropped), static_cast<long long>(gaps));
+    EXPECT_NE(out("replay").find("residuals equal to the recorded ones at"), std::string::npos) << out("replay");
+  }
 }
 
 // Cut in the middle of chunk 3 (of 1 s of simulated time each), in the middle of chunk 2's
