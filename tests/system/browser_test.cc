@@ -1,7 +1,10 @@
 // rfdi console in a browser: headless Chromium (tests/browser/check_console.mjs, puppeteer-core)
 // against a running realtime system. What the page showed is checked against the recorder's
 // report and the supervisor's log: the alert it acknowledged is acknowledged there, by the name
-// typed on the page.
+// typed on the page. And each paper scenario's figures (rfdi figures of its recording) in
+// headless Chromium (tests/browser/check_page.mjs).
+#include <sstream>
+
 #include "tests/system/harness.h"
 
 namespace rfdi::systest {
@@ -63,17 +66,40 @@ TEST_F(System, TheBrowserConsoleShowsTheRunAcknowledgesAndSeesAServiceDie) {
 
 // The figures' index.html (rfdi figures, from a recording of a paper scenario) loads in
 // headless Chromium: every figure it shows loads, no request fails, no console error.
-TEST_F(System, TheFiguresIndexLoadsInChromiumWithoutAnError) {
+// Each paper scenario's figures, from its recording: every detection of the report is marked in
+// the residual figure and listed in its data with D[eps] above the threshold it carries, and the
+// index.html loads in headless Chromium with every image and no error.
+class PaperFigures : public System, public ::testing::WithParamInterface<const char*> {};
+
+TEST_P(PaperFigures, TheIndexLoadsInChromiumWithoutAnErrorAndMarksEveryDetection) {
   ASSERT_TRUE(std::filesystem::exists(browser_dir() + "/node_modules")) << browser_dir() << ": not installed";
-  ASSERT_EQ(sim({"--config", "deploy/scenarios/paper_free_swinging.pbtxt", "--record", dir_ + "/run.mcap"},
-                dir_ + "/sim.json"),
-            0)
+  const std::string scenario = std::string("deploy/scenarios/") + GetParam() + ".pbtxt";
+  ASSERT_EQ(sim({"--config", scenario, "--record", dir_ + "/run.mcap"}, dir_ + "/sim.json"), 0)
       << slurp(dir_ + "/sim.out");
   ASSERT_EQ(wait_for(helper({rfdi_bin(), "figures", dir_ + "/run.mcap", "--out", dir_ + "/figures"},
                             dir_ + "/figures.out"),
                      120s),
             0)
       << slurp(dir_ + "/figures.out");
+  const Json report = Json::parse(slurp(dir_ + "/sim.json"));
+  ASSERT_EQ(report["detections"].size(), 2u) << report["detections"].dump();
+  const std::string gp = slurp(dir_ + "/figures/residual.gp");
+  for (const auto& d : report["detections"]) {
+    EXPECT_NE(gp.find("set arrow from " + d["t_s"].dump() + ", graph 0"), std::string::npos) << d.dump();
+  }
+  std::istringstream rows(slurp(dir_ + "/figures/detections.dat"));
+  int listed = 0;
+  for (std::string line; std::getline(rows, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream f(line);
+    int joint = 0;
+    long long k = 0;
+    double t = 0, dz = 0, mu = 0;
+    ASSERT_TRUE(static_cast<bool>(f >> joint >> k >> t >> dz >> mu)) << line;
+    EXPECT_GT(dz, mu) << line;
+    ++listed;
+  }
+  EXPECT_EQ(listed, 2);
   const pid_t page = helper({"/usr/bin/env", "node", browser_dir() + "/check_page.mjs",
                              "file://" + dir_ + "/figures/index.html"},
                             dir_ + "/page.out");
@@ -82,8 +108,11 @@ TEST_F(System, TheFiguresIndexLoadsInChromiumWithoutAnError) {
   ASSERT_EQ(status, 0) << out;
   const Json seen = Json::parse(out);
   EXPECT_GE(seen["images"].get<int>(), 5) << out;  // the residual, identification, signature, tracking, timeline
-  std::printf("figures page: %s", out.c_str());
+  std::printf("figures page of %s: %s", GetParam(), out.c_str());
 }
+
+INSTANTIATE_TEST_SUITE_P(Paper, PaperFigures,
+                         ::testing::Values("paper_free_swinging", "paper_ramp", "paper_saturated"));
 
 }  // namespace
 }  // namespace rfdi::systest
