@@ -24,7 +24,7 @@ cd "$BUILD"
 if [[ "${RFDI_SANITIZE:-OFF}" == ON ]]; then
   # The sanitizers look for memory and undefined-behaviour errors in every path; repeating a path
   # finds nothing new. Left to the plain suite: the standard sweep sample (the determinism test runs
-  # the same code), the fault-free scenario over ten seeds, three of the four lockstep scenarios
+  # the same code), the fault-free scenario over ten seeds, two of the three lockstep scenarios
   # (the one that applies responses stays), the run through a discovery server (the services' code
   # is that of the other runs; the server is Fast DDS's), and the plant's accuracy against a fine
   # step (plant_test runs the same integrator). Not built here at all (tests/CMakeLists.txt says

@@ -91,7 +91,8 @@ gtest_discover_tests(browser_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PRE
 add_executable(rfdi_intruder system/intruder.cc)
 target_link_libraries(rfdi_intruder PRIVATE rfdi_dds nlohmann_json::nlohmann_json)
 add_executable(security_test system/security_test.cc)
-target_link_libraries(security_test PRIVATE rfdi_shm nlohmann_json::nlohmann_json GTest::gtest_main)
+target_link_libraries(security_test PRIVATE rfdi_shm nlohmann_json::nlohmann_json GTest::gtest_main
+                      PkgConfig::HTTPLIB)
 add_dependencies(security_test rfdi rfdi_intruder)
 gtest_discover_tests(security_test WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} TEST_PREFIX "security_test."
                      PROPERTIES ENVIRONMENT "RFDI_BIN=$<TARGET_FILE:rfdi>" RUN_SERIAL TRUE

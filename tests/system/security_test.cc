@@ -13,13 +13,17 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "tests/system/harness.h"
+// cpp-httplib last: its macros clash with names in other headers.
+#include <httplib.h>
 
 namespace {
 
@@ -278,6 +282,86 @@ TEST_F(Secured, TheOperatorInjectsListsAndAcknowledges) {
   EXPECT_EQ(count["rfdi/operator/ack"], 1) << info.dump();
   EXPECT_EQ(count["rfdi/plant/state"], 20000) << info.dump();
   EXPECT_GT(count["rfdi/detector/detection"], 0) << info.dump();
+}
+
+// The browser console secured (its own identity, `console`, in rights.txt): it is served the
+// secured system's health, states, residuals, diagnoses and alerts, and its Acknowledge (the
+// page's POST /ack) reaches the supervisor, which confirms it to the console and the report.
+// Read here as the page reads it, over HTTP: the server-sent events of /events.
+TEST_F(Secured, TheWebConsoleSeesTheSecuredRunAndAcknowledges) {
+  // Lockstep: every event comes whatever the load (a secured realtime run on a loaded machine
+  // loses steps, and with them the detection). Each reader the console adds slows a secured
+  // lockstep step (to about 2-3.5 ms): 8 s of run.
+  const pid_t run = start_run(secure({"--fault", "joint=2,type=free_swinging,onset=2", "--duration", "8", "--set",
+                                      "supervisor.apply_responses=false"}),
+                              dir_ + "/run.json");
+  const int port = 18600 + domain_;
+  const pid_t console = helper({rfdi_bin(), "console", "--domain", d(), "--port", std::to_string(port),
+                                "--secure", creds_},
+                               dir_ + "/console.out");
+  ASSERT_TRUE(wait_for_log(dir_ + "/console.out", "rfdi console: http://", 30s)) << slurp(dir_ + "/console.out");
+
+  // The events as they come, until `done` says enough or 90 s pass; reconnects if the stream
+  // stops (a read timeout while the secured handshakes finish).
+  std::map<std::string, int> count;
+  std::set<std::string> alive;
+  Json alert1;  // the latest update of alert 1
+  bool acked = false;
+  const auto deadline = std::chrono::steady_clock::now() + 90s;
+  const auto read_events = [&](const std::function<bool()>& done) {
+    std::string buffer;
+    while (!done() && std::chrono::steady_clock::now() < deadline) {
+      httplib::Client cli("127.0.0.1", port);
+      cli.set_read_timeout(3, 0);
+      cli.Get("/events", [&](const char* data, size_t len) {
+        buffer.append(data, len);
+        for (size_t end; (end = buffer.find("\n\n")) != std::string::npos; buffer.erase(0, end + 2)) {
+          const std::string block = buffer.substr(0, end);
+          const auto ev = block.find("event: "), da = block.find("\ndata: ");
+          if (ev != 0 || da == std::string::npos) continue;
+          const std::string name = block.substr(7, da - 7);
+          const Json j = Json::parse(block.substr(da + 7));
+          ++count[name];
+          if (name == "services") {
+            for (const auto& svc : j["services"]) {
+              if (svc["alive"].get<bool>()) alive.insert(svc["name"].get<std::string>());
+            }
+          }
+          if (name == "alert" && j["id"] == 1) alert1 = j;
+        }
+        return !done() && std::chrono::steady_clock::now() < deadline;
+      });
+      buffer.clear();
+    }
+  };
+  read_events([&] {
+    return alive.size() >= 6 && count["state"] > 0 && count["residual"] > 0 && count["diagnosis"] > 0 &&
+           !alert1.is_null();
+  });
+  ASSERT_FALSE(alert1.is_null()) << "no alert 1 in " << Json(count).dump() << "\n" << slurp(dir_ + "/console.out");
+  EXPECT_EQ(alert1["text"].get<std::string>().rfind("joint 2: fault detected", 0), 0u) << alert1.dump();
+  EXPECT_EQ(alive.size(), 6u) << Json(alive).dump();
+  EXPECT_GT(count["state"], 0);
+  EXPECT_GT(count["residual"], 0);
+
+  httplib::Client post("127.0.0.1", port);
+  const auto res = post.Post("/ack", Json{{"id", 1}, {"who", "secured-page"}}.dump(), "application/json");
+  ASSERT_TRUE(res) << httplib::to_string(res.error());
+  EXPECT_EQ(res->status, 202) << res->body;
+  read_events([&] { return (acked = alert1["acknowledged"].get<bool>()); });
+  EXPECT_TRUE(acked) << alert1.dump();
+  EXPECT_EQ(alert1["acknowledged_by"], "secured-page") << alert1.dump();
+  EXPECT_GT(count["diagnosis"], 0) << Json(count).dump();
+
+  ASSERT_EQ(wait_for(run, 300s), 0) << slurp(dir_ + "/run.out");
+  EXPECT_TRUE(wait_for_log(dir_ + "/supervisor.log", "alert 1 acknowledged by secured-page", 1s));
+  const Json r = Json::parse(slurp(dir_ + "/run.json"));
+  ASSERT_FALSE(r["alerts"].empty());
+  EXPECT_TRUE(r["alerts"][0]["acknowledged"].get<bool>()) << r["alerts"][0].dump();
+  expect_nothing_dropped(r);
+  kill(console, SIGTERM);
+  EXPECT_EQ(wait_for(console, 10s), 0) << slurp(dir_ + "/console.out");
+  std::printf("secured console: %s\n", Json(count).dump().c_str());
 }
 
 // --- credentials that cannot be read -------------------------------------------------------------

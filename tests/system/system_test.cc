@@ -49,9 +49,10 @@ TEST_P(LockstepMatchesSim, SameReportAsTheInProcessSimulation) {
   EXPECT_EQ(a, b) << first_difference(a, b);
 }
 
+// paper_ramp runs through a discovery server instead (DiscoveryServerRunMatchesSim, the same
+// check): each paper scenario once in the suite.
 INSTANTIATE_TEST_SUITE_P(Scenarios, LockstepMatchesSim,
-                         ::testing::Values("paper_free_swinging", "paper_ramp", "paper_saturated",
-                                           "accommodation"));
+                         ::testing::Values("paper_free_swinging", "paper_saturated", "accommodation"));
 
 // Over UDP only, discovery through a Fast DDS discovery server (deploy/dds/udp.xml, the several-
 // hosts profile, pointed at a server of the test's own on loopback): the same report as in
