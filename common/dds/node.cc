@@ -1,9 +1,11 @@
 #include "common/dds/node.h"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 
 #include "common/dds/names.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -58,6 +60,47 @@ void load_profiles(const std::string& path, bool secure) {
   loaded.insert(key);
 }
 
+// Whether participants of `qos` talk through shared memory (a user transport, or the built-in
+// ones, which include it).
+bool uses_shared_memory(const fdds::DomainParticipantQos& qos) {
+  if (qos.transport().use_builtin_transports) return true;
+  for (const auto& t : qos.transport().user_transports) {
+    if (std::dynamic_pointer_cast<eprosima::fastdds::rtps::SharedMemTransportDescriptor>(t)) return true;
+  }
+  return false;
+}
+
+// The participant id for a participant of `qos` on `domain` that takes over no other's
+// shared-memory ports. Fast DDS, left to choose, takes the lowest id whose ports no live process
+// holds, which after a kill is the dead participant's: its ports are still there, with the dead
+// reader's queue in them, and the running writers kept sending to them the old way for about
+// 0.6 s more, so a restarted service received nothing that long (README "Measured"). Taken here:
+// the lowest id with no port file at all, unicast metatraffic and user traffic, among the first
+// 32 (the unicast discovery ranges of the profiles). Two processes starting at once may take the
+// same id; the second finds the ports held and Fast DDS moves it on to the next, as it does
+// itself. -1 (Fast DDS chooses) if all 32 have files or were taken.
+int fresh_participant_id(const fdds::DomainParticipantQos& qos, int domain) {
+  // And none this process took already (its ports may not be open yet: Fast DDS refuses a second
+  // participant of one id in a process).
+  static std::mutex mu;
+  static std::set<std::pair<int, uint32_t>> taken;
+  std::lock_guard<std::mutex> lock(mu);
+  const auto& port = qos.wire_protocol().port;
+  const auto exists = [](uint32_t p) {
+    struct stat st {};
+    return stat(("/dev/shm/fastrtps_port" + std::to_string(p)).c_str(), &st) == 0;
+  };
+  for (uint32_t id = 0; id < 32; ++id) {
+    const uint32_t base = port.portBase + port.domainIDGain * static_cast<uint32_t>(domain) +
+                          port.participantIDGain * id;
+    if (taken.count({domain, id}) == 0 && !exists(base + port.offsetd1) && !exists(base + port.offsetd3)) {
+      taken.insert({domain, id});
+      return static_cast<int>(id);
+    }
+  }
+  return -1;
+}
+
 }  // namespace
 
 std::string Node::profile_source(const std::string& profile_file, bool secure) {
@@ -69,7 +112,7 @@ std::string Node::profile_source(const std::string& profile_file, bool secure) {
 
 Node::Node(const std::string& name, int domain, const std::string& profile_file,
            Dispatch dispatch, const Security& security)
-    : dispatch_(dispatch), security_(security) {
+    : security_(security), dispatch_(dispatch) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantFactoryQos fqos;
   factory->get_qos(fqos);
@@ -84,6 +127,9 @@ Node::Node(const std::string& name, int domain, const std::string& profile_file,
                    profile::kParticipant + "'");
   }
   qos.name(name);
+  if (qos.wire_protocol().participant_id < 0 && uses_shared_memory(qos)) {
+    qos.wire_protocol().participant_id = fresh_participant_id(qos, domain);
+  }
   if (security.on()) apply_security(security, qos);
   participant_ = factory->create_participant(domain, qos);
   if (participant_ == nullptr) {

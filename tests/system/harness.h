@@ -19,6 +19,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -256,6 +257,27 @@ class System : public ::testing::Test {
       std::this_thread::sleep_for(50ms);
     }
     return false;
+  }
+
+  // Waits for a line of the JSON log `log` with `text` in its message logged after `after`
+  // (mono_ns); returns it, or null at the timeout.
+  std::optional<Json> wait_for_log_line(const std::string& log, const std::string& text, int64_t after,
+                                        std::chrono::seconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < until) {
+      std::istringstream in(slurp(log));
+      for (std::string line; std::getline(in, line);) {
+        if (line.find(text) == std::string::npos) continue;
+        // The last line may be half written: it is read again next time.
+        const Json l = Json::parse(line, nullptr, false);
+        if (l.is_object() && l["mono_ns"].get<int64_t>() > after &&
+            l["msg"].get<std::string>().find(text) != std::string::npos) {
+          return l;
+        }
+      }
+      std::this_thread::sleep_for(50ms);
+    }
+    return std::nullopt;
   }
 
   std::set<std::string> shm_before_;

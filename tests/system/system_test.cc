@@ -631,36 +631,39 @@ TEST_F(System, ARestartedDetectorRejoinsWithinOneSecond) {
   }
   ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 14000 steps", 60s));
   std::this_thread::sleep_for(3s);
-  ASSERT_EQ(kill(pids["detector"], SIGKILL), 0);
-  waitpid(pids["detector"], nullptr, 0);
-  ASSERT_TRUE(wait_for_log(dir_ + "/supervisor.log", "detector stopped answering", 5s));
+  // A stall of a loaded machine may make the supervisor take a service for lost (and back) on its
+  // own: only the lines and alerts of this kill and this restart count.
+  const pid_t killed = pids["detector"];
+  const int64_t t_kill = mono_ns();
+  ASSERT_EQ(kill(killed, SIGKILL), 0);
+  waitpid(killed, nullptr, 0);
+  ASSERT_TRUE(wait_for_log_line(dir_ + "/supervisor.log", "detector stopped answering", t_kill, 5s));
   const int64_t t_restart = mono_ns();
   pids["detector2"] = start_service("detector", "detector2.log");
-  ASSERT_TRUE(wait_for_log(dir_ + "/supervisor.log", "detector answering again", 10s))
-      << slurp(dir_ + "/supervisor.log");
-  const auto lines = log_lines(dir_ + "/supervisor.log");
-  const Json* again = find_line(lines, "detector answering again", t_restart);
-  ASSERT_NE(again, nullptr);
+  const auto again = wait_for_log_line(dir_ + "/supervisor.log", "detector answering again", t_restart, 10s);
+  ASSERT_TRUE(again) << slurp(dir_ + "/supervisor.log");
   const double rejoin_ms = ((*again)["mono_ns"].get<int64_t>() - t_restart) * 1e-6;
   std::printf("detector restarted: answering again %.0f ms after it was started\n", rejoin_ms);
-  // The target is 1 s. Measured here: 1.1-2.2 s, of which ~0.6 s is the process's own start-up
-  // (configuration, participant, local discovery) and ~0.6 s until the running services' side of
-  // discovery delivers its first sample (README "Measured"). The test holds what is met.
+  // The target is 1 s. Measured here: 165-545 ms, idle or with two busy loops beside it; before
+  // each participant took ports no dead one had left (common/dds/node.cc), 0.76-2.2 s.
   if (sanitized()) {
     note_sanitized("the rejoin's time");
   } else {
-    EXPECT_LT(rejoin_ms, 3000.0);
+    EXPECT_LT(rejoin_ms, 1000.0);
   }
   // The run goes on to its end and the recorder reports both alerts.
   EXPECT_EQ(wait_for(pids["recorder"], 60s), 0);
   const Json r = Json::parse(slurp(dir_ + "/run.json"));
+  const std::string gone = "detector stopped answering (its process " + std::to_string(killed) + " is gone)";
+  const std::string back_again = "detector answering again (pid " + std::to_string(pids["detector2"]) + ")";
   int lost = 0, back = 0;
   for (const auto& a : r["alerts"]) {
-    lost += a["text"].get<std::string>().rfind("detector stopped answering", 0) == 0;
-    back += a["text"].get<std::string>().rfind("detector answering again", 0) == 0;
+    lost += a["text"].get<std::string>().rfind(gone, 0) == 0;
+    back += a["text"].get<std::string>().rfind(back_again, 0) == 0;
   }
-  EXPECT_EQ(lost, 1) << r["alerts"].dump(1);
-  EXPECT_EQ(back, 1) << r["alerts"].dump(1);
+  EXPECT_EQ(lost, 1) << gone << "\n" << r["alerts"].dump(1);
+  // (Once, or again after a stall of the loaded machine took the new detector for lost.)
+  EXPECT_GE(back, 1) << back_again << "\n" << r["alerts"].dump(1);
   for (const auto& [name, pid] : pids) {
     if (name != "recorder" && name != "detector") kill(pid, SIGTERM);
   }
