@@ -96,6 +96,10 @@ target_include_directories(rfdi_msgs PUBLIC ${CMAKE_BINARY_DIR} ${IDL_OUT})
 target_compile_options(rfdi_msgs PRIVATE -w)
 target_link_libraries(rfdi_msgs PUBLIC fastrtps)
 
+# The MCAP format alone (common/record/, no DDS): defined before the fuzz build stops (it fuzzes
+# the reader).
+add_library(rfdi_mcap common/record/mcap.cc common/record/mcap_writer.cc common/record/mcap_reader.cc)
+
 if(RFDI_FUZZ)
   add_subdirectory(tests/fuzz)
   return()
@@ -126,8 +130,7 @@ add_library(rfdi_dds ${PROFILE_CC} ${SECURE_PROFILE_CC} common/dds/node.cc commo
             common/dds/peer_watch.cc common/dds/security.cc)
 target_link_libraries(rfdi_dds PUBLIC rfdi_msgs rfdi_supervise rfdi_control)
 
-# --- recordings (common/record/): the MCAP format alone (no DDS), and rfdi's channels on it ------
-add_library(rfdi_mcap common/record/mcap.cc common/record/mcap_writer.cc common/record/mcap_reader.cc)
+# --- recordings (common/record/): rfdi's channels on the MCAP format (rfdi_mcap, above) ----------
 # Every recording carries the IDL as its schemas, and the version and commit that wrote it.
 set(IDL_TEXT_CC ${CMAKE_BINARY_DIR}/common/record/idl_text.cc)
 add_custom_command(

@@ -25,6 +25,54 @@ std::map<std::string, std::string> string_map(Cursor c) {
 
 std::string at(uint64_t offset) { return " at offset " + std::to_string(offset); }
 
+// A Schema or Channel record's fields (McapError if the record is shorter than them).
+SchemaInfo read_schema(Cursor& c) {
+  SchemaInfo x;
+  x.id = c.u16();
+  x.name = c.str();
+  x.encoding = c.str();
+  x.data = c.str();
+  return x;
+}
+
+ChannelInfo read_channel(Cursor& c) {
+  ChannelInfo x;
+  x.id = c.u16();
+  x.schema_id = c.u16();
+  x.topic = c.str();
+  x.message_encoding = c.str();
+  x.metadata = string_map(c.sub());
+  return x;
+}
+
+// Throws McapError unless every record of a chunk is whole inside it and as long as its fields:
+// checked before any is read, so that a chunk is read whole or not at all. (Without a CRC, a
+// record damaged late in a chunk would otherwise leave the messages before it handed over and
+// counted, from a chunk the scan stops at.)
+void check_chunk_records(const uint8_t* r, size_t n) {
+  Cursor rc(r, n);
+  while (!rc.done()) {
+    const uint8_t op = rc.u8();
+    const uint64_t len = rc.u64();
+    Cursor inner(reinterpret_cast<const uint8_t*>(rc.span(len).data()), static_cast<size_t>(len));
+    if (op == static_cast<uint8_t>(Op::kSchema)) {
+      (void)read_schema(inner);
+    } else if (op == static_cast<uint8_t>(Op::kChannel)) {
+      (void)read_channel(inner);
+    } else if (op == static_cast<uint8_t>(Op::kMessage)) {
+      (void)inner.span(kMessageFixed);
+    }
+  }
+}
+
+// The record of `list` (in file order, as the scan lists them) at `offset`, or its end().
+template <typename List>
+auto find_at(const List& list, uint64_t offset) {
+  const auto it = std::lower_bound(list.begin(), list.end(), offset,
+                                   [](const auto& x, uint64_t o) { return x.offset < o; });
+  return it != list.end() && it->offset == offset ? it : list.end();
+}
+
 // One scan: the data section from the start, then (if the file is whole) the summary.
 class Scanner {
  public:
@@ -93,10 +141,18 @@ class Scanner {
   bool data_record(uint64_t pos, uint8_t op, Cursor& c) {
     const uint64_t end = pos + kRecordPrefix + c.left();
     switch (static_cast<Op>(op)) {
-      case Op::kHeader:
-        s_.profile = c.str();
-        s_.library = c.str();
+      case Op::kHeader: {
+        // Both fields read before either is kept: a damaged record changes nothing.
+        std::string profile = c.str();
+        std::string library = c.str();
+        if (pos != sizeof kMagic) {
+          problem("a Header record after the first" + at(pos));  // not taken
+          break;
+        }
+        s_.profile = std::move(profile);
+        s_.library = std::move(library);
         break;
+      }
       case Op::kSchema:
         schema(c, data_schemas_);
         break;
@@ -160,23 +216,14 @@ class Scanner {
   }
 
   void schema(Cursor& c, std::map<uint16_t, SchemaInfo>& into) {
-    SchemaInfo x;
-    x.id = c.u16();
-    x.name = c.str();
-    x.encoding = c.str();
-    x.data = c.str();
+    SchemaInfo x = read_schema(c);
     if (x.id == 0) return;  // invalid: ignored (the specification)
     s_.schemas[x.id] = x;
     into[x.id] = std::move(x);
   }
 
   void channel(Cursor& c, std::map<uint16_t, ChannelInfo>& into) {
-    ChannelInfo x;
-    x.id = c.u16();
-    x.schema_id = c.u16();
-    x.topic = c.str();
-    x.message_encoding = c.str();
-    x.metadata = string_map(c.sub());
+    ChannelInfo x = read_channel(c);
     if (x.schema_id != 0 && s_.schemas.count(x.schema_id) == 0) {
       problem("channel " + x.topic + " refers to schema " + std::to_string(x.schema_id) +
               ", not defined before it");
@@ -226,14 +273,17 @@ class Scanner {
       s_.stopped = n + " is compressed (" + compression + "): not read";
       return false;
     }
-    if (uncompressed != size) problem(n + ": uncompressed_size is not its records' size");
     const auto* r = reinterpret_cast<const uint8_t*>(records.data());
     if (crc != 0 && crc != crc32(r, records.size())) {
       s_.stopped = n + ": CRC mismatch";
       return false;
     }
-    // The records, each whole inside the chunk.
+    // The records, each whole inside the chunk (all checked first: none is read otherwise). Only
+    // then its problems: of a chunk not read, the scan says why it stopped there.
+    check_chunk_records(r, records.size());
+    if (uncompressed != size) problem(n + ": uncompressed_size is not its records' size");
     chunk_messages_.clear();
+    chunk_counts_.clear();
     Cursor rc(r, records.size());
     uint64_t first = 0, last = 0;
     while (!rc.done()) {
@@ -251,6 +301,7 @@ class Scanner {
         peek.u32();
         const uint64_t log = peek.u64();
         chunk_messages_[rec_at] = {ch, log};
+        ++chunk_counts_[ch];
         first = ci.messages == 0 ? log : std::min(first, log);
         last = ci.messages == 0 ? log : std::max(last, log);
         message(inner, &ci);
@@ -281,8 +332,8 @@ class Scanner {
       }
       ++n;
     }
-    uint64_t want = 0;
-    for (const auto& [off, m] : chunk_messages_) want += m.first == ch;
+    const auto it = chunk_counts_.find(ch);
+    const uint64_t want = it == chunk_counts_.end() ? 0 : it->second;
     if (n != want) {
       problem("message index" + at(pos) + " lists " + std::to_string(n) + " of " +
               std::to_string(want) + " messages of channel " + std::to_string(ch));
@@ -409,13 +460,13 @@ class Scanner {
     }
     c.u64();  // message_index_length
     const std::string compression = c.str();
-    size_t i = 0;
-    while (i < s_.chunks.size() && s_.chunks[i].offset != offset) ++i;
-    if (i == s_.chunks.size()) {
+    const auto it = find_at(s_.chunks, offset);
+    if (it == s_.chunks.end()) {
       problem("a chunk index points at no chunk" + at(offset));
       return offset;
     }
-    const ChunkInfo& ch = s_.chunks[i];
+    const ChunkInfo& ch = *it;
+    const auto i = static_cast<size_t>(it - s_.chunks.begin());
     if (ch.length != length || ch.start_ns != start || ch.end_ns != end || !compression.empty()) {
       problem("the chunk index of the chunk" + at(offset) + " does not describe it");
     }
@@ -432,9 +483,8 @@ class Scanner {
     c.u64();
     const uint64_t size = c.u64();
     const std::string name = c.str();
-    for (const auto& a : s_.attachments) {
-      if (a.offset == offset && a.name == name && a.data.size() == size) return offset;
-    }
+    const auto a = find_at(s_.attachments, offset);
+    if (a != s_.attachments.end() && a->name == name && a->data.size() == size) return offset;
     problem("attachment index " + name + " points at no such attachment");
     return offset;
   }
@@ -443,9 +493,8 @@ class Scanner {
     const uint64_t offset = c.u64();
     c.u64();
     const std::string name = c.str();
-    for (const auto& m : s_.metadata) {
-      if (m.offset == offset && m.name == name) return offset;
-    }
+    const auto m = find_at(s_.metadata, offset);
+    if (m != s_.metadata.end() && m->name == name) return offset;
     problem("metadata index " + name + " points at no such metadata record");
     return offset;
   }
@@ -476,20 +525,23 @@ class Scanner {
       problem("footer: the summary's CRC does not match");
     }
     // Each summary offset names a whole group: every record of its opcode, and nothing else.
+    // The groups are measured in one pass (as many summary offsets as records may ask).
+    struct Group {
+      uint64_t records = 0, first = 0, last = 0, bytes = 0;
+    };
+    std::map<uint8_t, Group> groups;
+    for (size_t i = 0; i < order.size(); ++i) {
+      const auto& [op, at_] = order[i];
+      Group& g = groups[op];
+      if (g.records++ == 0) g.first = at_;
+      g.last = at_;
+      g.bytes += (i + 1 < order.size() ? order[i + 1].second : pos) - at_;
+    }
     for (const auto& [g, gstart, glen] : offsets) {
-      uint64_t covered = 0, in_group = 0;
-      for (const auto& [op, at_] : order) {
-        if (op != g) continue;
-        ++in_group;
-        if (at_ >= gstart && at_ < gstart + glen) ++covered;
-      }
-      uint64_t len = 0;
-      for (size_t i = 0; i < order.size(); ++i) {
-        if (order[i].first != g) continue;
-        const uint64_t next = i + 1 < order.size() ? order[i + 1].second : pos;
-        len += next - order[i].second;
-      }
-      if (covered != in_group || len != glen || in_group == 0) {
+      const auto it = groups.find(g);
+      const bool covered = it != groups.end() && it->second.first >= gstart &&
+                           it->second.last - gstart < glen && it->second.bytes == glen;
+      if (!covered) {
         problem(std::string("summary offset of the ") + op_name(g) + " group does not cover it");
       }
     }
@@ -513,6 +565,7 @@ class Scanner {
   std::map<uint16_t, SchemaInfo> data_schemas_;
   std::map<uint16_t, ChannelInfo> data_channels_;
   std::map<uint64_t, std::pair<uint16_t, uint64_t>> chunk_messages_;  // offset: channel, log time
+  std::map<uint16_t, uint64_t> chunk_counts_;             // the chunk's messages per channel
   std::vector<std::map<uint16_t, uint64_t>> index_seen_;  // per chunk: channel, index offset
 };
 

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstdlib>
 #include <fstream>
 #include <random>
@@ -272,6 +273,45 @@ TEST_F(McapTest, ADamagedChunkStopsTheScanThere) {
   EXPECT_NE(s.stopped.find("CRC"), std::string::npos) << s.stopped;
 }
 
+// A chunk without a CRC (a writer may leave it 0) whose last message's length overruns it: none
+// of its messages is read, though those before the damage are whole; the scan stops there, with
+// the messages of the chunks before it, and lists no problem of the chunk it did not read (found
+// by the fuzz harness tests/fuzz/mcap.cc: the first messages of such a chunk were handed over
+// and counted, from a chunk the scan did not list).
+TEST_F(McapTest, ADamagedChunkWithoutCrcIsNotReadInPart) {
+  std::string f = write_file(120, 50, 1500);
+  const Scan whole = scan(reinterpret_cast<const uint8_t*>(f.data()), f.size());
+  ASSERT_GT(whole.chunks.size(), 3u);
+  const ChunkInfo& third = whole.chunks[2];
+  ASSERT_GT(third.messages, 1u);
+  const size_t content = third.offset + kRecordPrefix;
+  for (int i = 0; i < 4; ++i) f[content + 24 + i] = 0;  // its CRC: 0, not computed
+  f[content + 16] ^= 1;  // its uncompressed_size: not its records' size
+  // Its records follow start, end, uncompressed size, CRC, compression "" and records size.
+  size_t last = content + 40;
+  while (last + kRecordPrefix + le(f, last + 1, 8) < third.offset + third.length) {
+    last += kRecordPrefix + le(f, last + 1, 8);
+  }
+  ASSERT_EQ(static_cast<uint8_t>(f[last]), static_cast<uint8_t>(Op::kMessage));
+  f[last + 1 + 2] = 0x40;  // its length: 4 MiB more
+
+  uint64_t handed_over = 0;
+  const Scan s = scan(reinterpret_cast<const uint8_t*>(f.data()), f.size(),
+                      [&](const MessageView&) { ++handed_over; });
+  EXPECT_FALSE(s.complete);
+  ASSERT_EQ(s.chunks.size(), 2u);
+  EXPECT_EQ(s.messages, whole.chunks[0].messages + whole.chunks[1].messages);
+  EXPECT_EQ(handed_over, s.messages);
+  uint64_t counted = 0;
+  for (const auto& [ch, n] : s.counts) counted += n;
+  EXPECT_EQ(counted, s.messages);
+  EXPECT_EQ(s.read_to, third.offset);
+  EXPECT_TRUE(s.problems.empty()) << s.problems.front();
+  EXPECT_NE(s.stopped.find("damaged Chunk record at offset " + std::to_string(third.offset)),
+            std::string::npos)
+      << s.stopped;
+}
+
 // Bytes changed anywhere (a damaged disk, a crafted file): the scan stops or reports, never reads
 // outside the bytes or crashes. 3000 files, each with 1 to 4 bytes changed at random (fixed seed).
 TEST_F(McapTest, DamagedFilesAreScannedSafely) {
@@ -293,6 +333,188 @@ TEST_F(McapTest, DamagedFilesAreScannedSafely) {
   }
   EXPECT_GT(stopped, 2000) << "most damage is found";
   EXPECT_LT(refused, 300);
+}
+
+// Files of many index records, each checked against the records it names: the checks take time
+// in proportion to the file (found reading the reader for the fuzz harness: every message index
+// counted its chunk's messages again, every summary offset went through the whole summary, and
+// every chunk, attachment and metadata index through every chunk, attachment or metadata record:
+// a crafted file of 10 MB took minutes). Each file here took over 30 s that way.
+namespace crafted {
+
+Bytes start() {
+  Bytes b;
+  b.raw(kMagic, sizeof kMagic);
+  const size_t r = b.begin(Op::kHeader);
+  b.str("");
+  b.str("crafted");
+  b.end(r);
+  return b;
+}
+// Data End (no CRC); returns where the summary starts.
+uint64_t data_end(Bytes& b) {
+  const size_t r = b.begin(Op::kDataEnd);
+  b.u32(0);
+  b.end(r);
+  return b.size();
+}
+// Statistics of `chunks` empty chunks and `attachments` empty attachments, nothing else.
+void statistics(Bytes& b, uint32_t chunks, uint32_t attachments) {
+  const size_t r = b.begin(Op::kStatistics);
+  b.u64(0);
+  b.u16(0);
+  for (const uint32_t n : {0u, attachments, 0u, chunks}) b.u32(n);
+  b.u64(0);
+  b.u64(0);
+  b.u32(0);
+  b.end(r);
+}
+void footer(Bytes& b, uint64_t summary_start, uint64_t offsets_start) {
+  const size_t r = b.begin(Op::kFooter);
+  b.u64(summary_start);
+  b.u64(offsets_start);
+  b.u32(0);
+  b.end(r);
+  b.raw(kMagic, sizeof kMagic);
+}
+Scan read(const Bytes& b) { return scan(b.data(), b.size()); }
+
+}  // namespace crafted
+
+TEST(McapCrafted, ManyIndexRecordsAreCheckedInLinearTime) {
+  const auto t0 = std::chrono::steady_clock::now();
+  {  // 150000 summary offsets, each of the summary offset group itself
+    constexpr int kN = 150000;
+    Bytes b = crafted::start();
+    const uint64_t summary = crafted::data_end(b);
+    crafted::statistics(b, 0, 0);
+    const uint64_t offsets = b.size();
+    for (int i = 0; i < kN; ++i) {
+      const size_t r = b.begin(Op::kSummaryOffset);
+      b.u8(static_cast<uint8_t>(Op::kSummaryOffset));
+      b.u64(offsets);
+      b.u64(static_cast<uint64_t>(kN) * (kRecordPrefix + 17));
+      b.end(r);
+    }
+    crafted::footer(b, summary, offsets);
+    const Scan s = crafted::read(b);
+    EXPECT_TRUE(s.complete) << s.stopped;
+    EXPECT_TRUE(s.problems.empty()) << s.problems.front();
+  }
+  {  // a chunk of 100000 messages on channel 1, then 100000 message indexes of channel 2
+    constexpr int kN = 100000;
+    Bytes b = crafted::start();
+    size_t r = b.begin(Op::kChannel);
+    b.u16(1);
+    b.u16(0);
+    b.str("/t");
+    b.str("");
+    b.u32(0);
+    b.end(r);
+    Bytes records;
+    for (int i = 0; i < kN; ++i) {
+      const size_t m = records.begin(Op::kMessage);
+      records.u16(1);
+      records.u32(0);
+      records.u64(5);
+      records.u64(5);
+      records.end(m);
+    }
+    r = b.begin(Op::kChunk);
+    b.u64(5);
+    b.u64(5);
+    b.u64(records.size());
+    b.u32(0);
+    b.str("");
+    b.u64(records.size());
+    b.raw(records.data(), records.size());
+    b.end(r);
+    for (int i = 0; i < kN; ++i) {
+      const size_t x = b.begin(Op::kMessageIndex);
+      b.u16(2);
+      b.u32(0);
+      b.end(x);
+    }
+    const Scan s = crafted::read(b);
+    EXPECT_EQ(s.messages, static_cast<uint64_t>(kN));
+    EXPECT_TRUE(s.problems.empty()) << s.problems.front();
+  }
+  {  // 100000 empty chunks and as many attachments, indexed in the reverse order
+    constexpr int kN = 100000;
+    Bytes b = crafted::start();
+    std::vector<uint64_t> chunks, attachments;
+    for (int i = 0; i < kN; ++i) {
+      chunks.push_back(b.size());
+      size_t r = b.begin(Op::kChunk);
+      for (int k = 0; k < 3; ++k) b.u64(0);
+      b.u32(0);
+      b.str("");
+      b.u64(0);
+      b.end(r);
+      attachments.push_back(b.size());
+      r = b.begin(Op::kAttachment);
+      b.u64(0);
+      b.u64(0);
+      b.str("a" + std::to_string(i));
+      b.str("");
+      b.u64(0);
+      b.u32(0);
+      b.end(r);
+    }
+    const uint64_t summary = crafted::data_end(b);
+    crafted::statistics(b, kN, kN);
+    for (int i = kN - 1; i >= 0; --i) {
+      size_t r = b.begin(Op::kChunkIndex);
+      b.u64(0);
+      b.u64(0);
+      b.u64(chunks[i]);
+      b.u64(kRecordPrefix + 40);
+      b.u32(0);
+      b.u64(0);
+      b.str("");
+      b.end(r);
+      r = b.begin(Op::kAttachmentIndex);
+      b.u64(attachments[i]);
+      for (int k = 0; k < 4; ++k) b.u64(0);
+      b.str("a" + std::to_string(i));
+      b.str("");
+      b.end(r);
+    }
+    crafted::footer(b, summary, 0);
+    const Scan s = crafted::read(b);
+    EXPECT_TRUE(s.complete) << s.stopped;
+    EXPECT_EQ(s.chunks.size(), static_cast<size_t>(kN));
+    EXPECT_TRUE(s.problems.empty()) << s.problems.front();
+  }
+  // Well under a second each, even sanitized; the old checks took over 30 s each.
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 15.0);
+}
+
+// The header is the first record: a later one, whole or damaged, changes nothing of the file's
+// header (found by the fuzz harness: a damaged second header's profile replaced the first's).
+TEST(McapCrafted, OnlyTheFirstHeaderIsTheFiles) {
+  Bytes b = crafted::start();
+  size_t r = b.begin(Op::kHeader);
+  b.str("other");
+  b.str("someone else");
+  b.end(r);
+  Scan s = crafted::read(b);
+  EXPECT_EQ(s.library, "crafted");
+  EXPECT_EQ(s.profile, "");
+  ASSERT_EQ(s.problems.size(), 1u);
+  EXPECT_NE(s.problems[0].find("a Header record after the first"), std::string::npos);
+
+  b = crafted::start();
+  r = b.begin(Op::kHeader);
+  b.str("other");
+  b.u32(100);  // a library of 100 bytes, none there
+  b.end(r);
+  s = crafted::read(b);
+  EXPECT_FALSE(s.complete);
+  EXPECT_EQ(s.profile, "");
+  EXPECT_EQ(s.library, "crafted");
+  EXPECT_EQ(s.read_to, r);
+  EXPECT_NE(s.stopped.find("a damaged Header record"), std::string::npos) << s.stopped;
 }
 
 TEST_F(McapTest, NotMcapIsRefused) {
