@@ -44,11 +44,6 @@ std::string attachment(const std::string& path, const std::string& name) {
   return "";
 }
 
-Json without(Json r, std::initializer_list<const char*> keys) {
-  for (const char* k : keys) r.erase(k);
-  return r;
-}
-
 class ReplayTest : public ::testing::Test {
  protected:
   void SetUp() override {

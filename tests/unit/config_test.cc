@@ -331,10 +331,14 @@ TEST(ConfigSchema, EveryFieldIsBoundedAndSetByTheDefaults) {
                const config::Bounds& b = f->options().GetExtension(config::bounds);
                const auto t = f->cpp_type();
                if (t == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
-                 if (f->is_repeated()) EXPECT_TRUE(b.has_max_count()) << path << ": no max_count";
+                 if (f->is_repeated()) {
+                   EXPECT_TRUE(b.has_max_count()) << path << ": no max_count";
+                 }
                  return;
                }
-               if (f->is_repeated()) EXPECT_TRUE(b.per_joint()) << path << ": a list, not per joint";
+               if (f->is_repeated()) {
+                 EXPECT_TRUE(b.per_joint()) << path << ": a list, not per joint";
+               }
                if (t != pb::FieldDescriptor::CPPTYPE_BOOL && t != pb::FieldDescriptor::CPPTYPE_ENUM &&
                    t != pb::FieldDescriptor::CPPTYPE_STRING) {
                  ++numeric;

@@ -69,7 +69,9 @@ TEST(PlantInject, APassedOnsetAppliesFromTheNextStep) {
   f.type = FaultType::kFreeSwinging;
   f.onset_s = 0.1;  // long past at step 700
   const auto injected = run(healthy, 1000, [&](int k, Plant& plant) {
-    if (k == 700) EXPECT_DOUBLE_EQ(plant.inject(f).onset_s, 0.7);
+    if (k == 700) {
+      EXPECT_DOUBLE_EQ(plant.inject(f).onset_s, 0.7);
+    }
   });
   const auto configured = run(params({"joint=2,type=free_swinging,onset=0.7"}), 1000, [](int, Plant&) {});
   EXPECT_FALSE(injected[698].fault_active[1]);
