@@ -644,7 +644,7 @@ TEST_F(System, ARestartedDetectorRejoinsWithinOneSecond) {
   ASSERT_TRUE(again) << slurp(dir_ + "/supervisor.log");
   const double rejoin_ms = ((*again)["mono_ns"].get<int64_t>() - t_restart) * 1e-6;
   std::printf("detector restarted: answering again %.0f ms after it was started\n", rejoin_ms);
-  // The target is 1 s. Measured here: 165-545 ms, idle or with two busy loops beside it; before
+  // The target is 1 s. Measured here: 156-574 ms, idle or with two busy loops beside it; before
   // each participant took ports no dead one had left (common/dds/node.cc), 0.76-2.2 s.
   if (sanitized()) {
     note_sanitized("the rejoin's time");
