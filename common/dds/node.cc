@@ -71,9 +71,10 @@ bool uses_shared_memory(const fdds::DomainParticipantQos& qos) {
 }
 
 // The participant id for a participant of `qos` on `domain` that takes over no other's
-// shared-memory ports. Fast DDS, left to choose, takes the lowest id whose ports no live process
-// holds, which after a kill is the dead participant's: its ports are still there, with the dead
-// reader's queue in them, and the running writers kept sending to them the old way for about
+// shared-memory ports. Fast DDS, left to choose, starts from id 0 and moves its ports on past
+// those a live process holds, so it ends on the first whose ports no live process holds, which
+// after a kill is the dead participant's: its port files are still there, with the dead reader's
+// queue in them, and the running writers kept sending to them the old way for about
 // 0.6 s more, so a restarted service received nothing that long (README "Measured"). Taken here:
 // the lowest id with no port file at all, unicast metatraffic and user traffic, among the first
 // 32 (the unicast discovery ranges of the profiles). Two processes starting at once may take the
@@ -83,7 +84,7 @@ int fresh_participant_id(const fdds::DomainParticipantQos& qos, int domain) {
   // And none this process took already (its ports may not be open yet: Fast DDS refuses a second
   // participant of one id in a process).
   static std::mutex mu;
-  static std::set<std::pair<int, uint32_t>> taken;
+  static std::set<uint32_t> taken;  // Fast DDS keeps one set of ids per process, whatever the domain
   std::lock_guard<std::mutex> lock(mu);
   const auto& port = qos.wire_protocol().port;
   const auto exists = [](uint32_t p) {
@@ -93,8 +94,8 @@ int fresh_participant_id(const fdds::DomainParticipantQos& qos, int domain) {
   for (uint32_t id = 0; id < 32; ++id) {
     const uint32_t base = port.portBase + port.domainIDGain * static_cast<uint32_t>(domain) +
                           port.participantIDGain * id;
-    if (taken.count({domain, id}) == 0 && !exists(base + port.offsetd1) && !exists(base + port.offsetd3)) {
-      taken.insert({domain, id});
+    if (taken.count(id) == 0 && !exists(base + port.offsetd1) && !exists(base + port.offsetd3)) {
+      taken.insert(id);
       return static_cast<int>(id);
     }
   }

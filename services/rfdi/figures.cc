@@ -141,8 +141,11 @@ struct Recorded {
   // they came), or a second sample of one step. The first reason.
   uint64_t skipped = 0;
   std::string skipped_why;
-  // Where a recording cut off stops ("" if whole): then `report` is a replay's.
+  // Where a recording cut off stops ("" if whole), and whether `report` is then a replay's (it
+  // held none).
   std::string cut;
+  bool report_replayed = false;
+  size_t chunks = 0;  // whole chunks read
 
   void skip(record::Channel c, const std::string& why) {
     if (skipped++ == 0) skipped_why = std::string(record::spec(c).topic) + ": " + why;
@@ -268,6 +271,7 @@ Recorded read_recording(const std::string& path) {
                         ? " (and " + std::to_string(s.problems.size() - 1) + " more problems)"
                         : std::string()));
   }
+  r.chunks = s.chunks.size();
   for (const record::Channel c :
        {record::Channel::kState, record::Channel::kTruth, record::Channel::kTorque,
         record::Channel::kResidual, record::Channel::kDetection, record::Channel::kSignature}) {
@@ -277,11 +281,13 @@ Recorded read_recording(const std::string& path) {
     }
   }
   const mcap::AttachmentInfo* report = attachment(s, "report.json");
-  if (!s.complete) {
-    // The recorder writes the report last: a recording cut off has none. Its events are those a
-    // replay with its own settings gives up to where it stops (what the live services gave, for
-    // a lockstep run; the README's "Replay" says when a realtime run's may differ).
-    r.cut = "incomplete: read up to its chunk " + std::to_string(s.chunks.size()) + ", then " + s.stopped;
+  if (!s.complete) r.cut = "incomplete: read up to its chunk " + std::to_string(s.chunks.size()) + ", then " + s.stopped;
+  if (!s.complete && report == nullptr) {
+    // The recorder writes the report last: a recording cut off in its data has none. Its events
+    // are those a replay with its own settings gives up to where it stops (what the live services
+    // gave, for a lockstep run; the README's "Replay" says when a realtime run's may differ).
+    // (Cut or damaged only in its summary, it holds its report, which is drawn.)
+    r.report_replayed = true;
     try {
       r.report = replayed_report(path);
     } catch (const std::exception& e) {
@@ -300,7 +306,7 @@ Recorded read_recording(const std::string& path) {
   try {
     check_report(r.report);
   } catch (const BadInput& e) {
-    throw BadInput(std::string(r.cut.empty() ? "its report.json: " : "the replay's report: ") + e.what());
+    throw BadInput(std::string(r.report_replayed ? "the replay's report: " : "its report.json: ") + e.what());
   }
   if (const auto* c = attachment(s, "config.pbtxt")) r.config_text = c->data;
   for (const auto& m : s.metadata) {
@@ -337,8 +343,11 @@ Recorded read_recording(const std::string& path) {
   } catch (const mcap::McapError& e) {
     throw BadInput(e.what());
   }
+  // A recording still being written may have grown between the scans (and the replay).
   const bool cut = !r.cut.empty();
-  if (s.complete == cut) throw BadInput("the recording changed while it was read: " + s.stopped);
+  if (s.complete == cut || s.chunks.size() != r.chunks) {
+    throw BadInput("the recording changed while it was read" + (s.stopped.empty() ? "" : ": " + s.stopped));
+  }
   r.messages = s.messages;
   return r;
 }
@@ -936,9 +945,10 @@ std::string index_html(const std::string& source, const Json& r, const Recorded*
     }
   }
   if (rec != nullptr && !rec->cut.empty()) {
-    o << ".</p>\n<p class=\"cut\"><strong>The recording is " << html(rec->cut)
-      << ".</strong> It holds no report: the events and numbers here are those of a replay of it "
-         "with its own settings (<code>rfdi replay</code>), up to where it stops";
+    o << ".</p>\n<p class=\"cut\"><strong>The recording is " << html(rec->cut) << ".</strong> "
+      << (rec->report_replayed ? "It holds no report: the events and numbers here are those of a replay "
+                                 "of it with its own settings (<code>rfdi replay</code>), up to where it stops"
+                               : "Its report is whole: the events and numbers here are the run's");
   }
   o << ". <a href=\"report.json\">report.json</a>"
     << (rec != nullptr && !rec->config_text.empty() ? " · <a href=\"config.pbtxt\">config.pbtxt</a>"
@@ -1230,9 +1240,15 @@ int draw_figures(const FiguresFlags& flags) {
     return fail(2, in + ": " + e.what());
   }
   if (rec && !rec->cut.empty()) {
-    std::cerr << "rfdi figures: " << in << ": the recording is " << rec->cut
-              << "; it holds no report: its events are a replay's with its own settings, up to step "
-              << (rec->report["steps"].get<int64_t>() - 1) << "\n";
+    std::cerr << "rfdi figures: " << in << ": the recording is " << rec->cut;
+    if (rec->report_replayed) {
+      const int64_t steps = rec->report["steps"].get<int64_t>();
+      std::cerr << "; it holds no report: its events are a replay's with its own settings, "
+                << (steps > 0 ? "up to step " + std::to_string(steps - 1) : std::string("of no step"));
+    } else {
+      std::cerr << "; its report is whole";
+    }
+    std::cerr << "\n";
   }
   if (rec && rec->skipped != 0) {
     std::cerr << "rfdi figures: " << in << ": left out " << rec->skipped

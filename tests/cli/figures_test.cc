@@ -351,7 +351,9 @@ TEST_F(Figures, ACutRecordingIsDrawnUpToItsLastWholeChunkWithAReplaysEvents) {
   ASSERT_LT(part.size(), whole.size());
   for (size_t k = 0; k < part.size(); ++k) ASSERT_EQ(part[k], whole[k]) << "row " << k;
 
-  // Its report is the replay's of the same file, and says less than the whole run's: of the
+  // Its report is the replay's of the same file (the same code, replayed_report: the independent
+  // checks are the residual rows above and the detection below), and says less than the whole
+  // run's: of the
   // chunks of 1 s each, three are whole, so the joint 1 fault at 2 s is detected before the cut
   // and the joint 2 fault at 3 s is not.
   const Result replay = rfdi("replay " + cut.string() + " --report " + (dir_ / "replay.json").string());
@@ -365,6 +367,15 @@ TEST_F(Figures, ACutRecordingIsDrawnUpToItsLastWholeChunkWithAReplaysEvents) {
   ASSERT_EQ(report_json_["detections"].size(), 2u) << report_json_["detections"].dump();
   ASSERT_EQ(drawn["detections"].size(), 1u) << drawn["detections"].dump() << " in " << part.size() << " steps";
   EXPECT_EQ(drawn["detections"][0], report_json_["detections"][0]);
+
+  // Cut in its summary (the footer's last bytes gone): the data, the report with it, is whole,
+  // and it is the report drawn.
+  const fs::path tail = dir_ / "tail.mcap";
+  std::ofstream(tail, std::ios::binary) << bytes.substr(0, bytes.size() - 20);
+  const Result t = rfdi("figures " + tail.string() + " --out " + (dir_ / "tail").string());
+  ASSERT_EQ(t.status, 0) << t.output;
+  EXPECT_NE(t.output.find("its report is whole"), std::string::npos) << t.output;
+  EXPECT_EQ(nlohmann::json::parse(read(dir_ / "tail" / "report.json")), report_json_);
 
   // A byte flipped inside the second chunk: drawn up to the first, naming the damage.
   std::string flipped = bytes;

@@ -270,8 +270,8 @@ class System : public ::testing::Test {
         if (line.find(text) == std::string::npos) continue;
         // The last line may be half written: it is read again next time.
         const Json l = Json::parse(line, nullptr, false);
-        if (l.is_object() && l["mono_ns"].get<int64_t>() > after &&
-            l["msg"].get<std::string>().find(text) != std::string::npos) {
+        if (l.is_object() && l.value("mono_ns", int64_t{-1}) > after &&
+            l.value("msg", std::string()).find(text) != std::string::npos) {
           return l;
         }
       }

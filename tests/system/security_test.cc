@@ -332,6 +332,7 @@ TEST_F(Secured, TheWebConsoleSeesTheSecuredRunAndAcknowledges) {
         return !done() && std::chrono::steady_clock::now() < deadline;
       });
       buffer.clear();
+      std::this_thread::sleep_for(100ms);  // before connecting again
     }
   };
   read_events([&] {
