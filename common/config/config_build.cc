@@ -548,6 +548,8 @@ SystemParams ConfigBuilder::build() const {
   s.realtime.fifo = rt.policy() == "fifo";
   s.realtime.priority = rt.priority();
   s.realtime.lock_memory = rt.lock_memory();
+  s.realtime.lock_on_fault = rt.lock_on_fault();
+  s.realtime.thread_stack_kib = rt.thread_stack_kib();
   s.realtime.cpus = cpus;
   if (const std::string unset = unset_params(s); !unset.empty()) {
     throw std::logic_error("configuration: build() left unset: " + unset);
@@ -679,6 +681,7 @@ std::string unset_params(const SystemParams& p) {
   number("heartbeat_period_s", p.heartbeat_period_s);
   number("service_timeout_s", p.service_timeout_s);
   count("realtime.priority", p.realtime.priority);
+  count("realtime.thread_stack_kib", p.realtime.thread_stack_kib);
   return out;
 }
 

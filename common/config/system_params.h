@@ -46,6 +46,8 @@ struct RealtimeParams {
   bool fifo = false;  // SCHED_FIFO at `priority`, else the normal class
   int priority = -1;
   bool lock_memory = false;
+  bool lock_on_fault = false;  // MCL_ONFAULT
+  int thread_stack_kib = -1;   // applied with lock_memory
   std::vector<int> cpus;  // empty: any
 };
 

@@ -4,6 +4,7 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 
@@ -54,6 +55,18 @@ bool HealthMonitor::process_gone(uint32_t pid) {
   return kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH;
 }
 
+namespace {
+std::atomic<long> running_minflt{-1};  // ru_minflt when the process first said RUNNING
+}  // namespace
+
+long minor_faults_since_running() {
+  const long at = running_minflt.load();
+  if (at < 0) return -1;
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_minflt - at;
+}
+
 HealthWriter::HealthWriter(Node& node, const std::string& name, double period_s)
     : writer_(node.writer<msg::HeartbeatPubSubType>(topic::kHealth, profile::kHealthWriter)),
       period_(std::chrono::nanoseconds(static_cast<int64_t>(period_s * 1e9))) {
@@ -72,6 +85,8 @@ void HealthWriter::tick(Clock::time_point now, bool force) {
   if (getrusage(RUSAGE_SELF, &ru) == 0) {
     beat_.cpu_s(static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
                 1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec));
+    long unset = -1;
+    if (beat_.state() == msg::RUNNING) running_minflt.compare_exchange_strong(unset, ru.ru_minflt);
   }
   if (now - rss_read_ >= std::chrono::seconds(1)) {  // a file read: once a second is enough
     rss_read_ = now;

@@ -20,6 +20,10 @@ namespace rfdi::dds {
 // "failed" (rfdi top, rfdi console).
 [[nodiscard]] const char* service_state_name(msg::ServiceState s);
 
+// Minor page faults of this process since a HealthWriter of it first sent RUNNING (-1 before):
+// with memory locked, each is a page first touched by the running loop or Fast DDS's threads.
+[[nodiscard]] long minor_faults_since_running();
+
 class HealthWriter {
  public:
   HealthWriter(Node& node, const std::string& name, double period_s);

@@ -1,5 +1,6 @@
 #include "common/util/realtime.h"
 
+#include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
 #include <sys/resource.h>
@@ -30,7 +31,9 @@ std::string RealtimeOutcome::describe() const {
   } else {
     out = "normal class (nice " + std::to_string(getpriority(PRIO_PROCESS, 0)) + ")";
   }
-  out += memory_locked ? ", memory locked" : ", memory not locked";
+  out += memory_locked ? (locked_on_fault ? ", memory locked as touched" : ", memory locked")
+                       : ", memory not locked";
+  if (thread_stack_kib > 0) out += ", thread stacks " + std::to_string(thread_stack_kib) + " KiB";
   if (pinned) {
     cpu_set_t set;
     CPU_ZERO(&set);
@@ -63,8 +66,23 @@ RealtimeOutcome apply_realtime(const RealtimeParams& p) {
     // AddressSanitizer maps terabytes of shadow memory: locking it would exhaust the machine.
     o.refused.push_back("mlockall (not under AddressSanitizer)");
 #else
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+    // Before the lock: threads made from here on (Fast DDS's) get stacks of this size, and
+    // locking them costs that much each, not glibc's 8 MiB.
+    if (p.thread_stack_kib > 0) {
+      pthread_attr_t a;
+      pthread_attr_init(&a);
+      const int err = pthread_attr_setstacksize(&a, static_cast<size_t>(p.thread_stack_kib) * 1024);
+      if (err != 0 || pthread_setattr_default_np(&a) != 0) {
+        o.refused.push_back("thread stacks of " + std::to_string(p.thread_stack_kib) + " KiB (" +
+                            reason(err != 0 ? err : EINVAL) + ")");
+      } else {
+        o.thread_stack_kib = p.thread_stack_kib;
+      }
+      pthread_attr_destroy(&a);
+    }
+    if (mlockall(MCL_CURRENT | MCL_FUTURE | (p.lock_on_fault ? MCL_ONFAULT : 0)) == 0) {
       o.memory_locked = true;
+      o.locked_on_fault = p.lock_on_fault;
     } else {
       o.refused.push_back("mlockall (" + reason(errno) + "; raise RLIMIT_MEMLOCK, LimitMEMLOCK= in a unit)");
     }

@@ -7,6 +7,11 @@
      every reader in one call, with it (README "Measured"). Used by `rfdi run` unless told otherwise (the profile flag).
      Data-sharing delivery is off: it was on (Fast DDS's automatic choice for these bounded
      types) in lockstep runs that stalled for seconds, their receive threads busy with GAPs.
+     The shared-memory segment (each participant's, which every reader of it maps) is 2 MiB: it
+     holds a participant's samples until every reader has taken them, a few hundred bytes each,
+     so 2 MiB is seconds of every stream a participant writes, more than the 4096 a reader's
+     port queues; at 16 MiB, each service's six segments were 100 MiB of its resident memory
+     (README "Memory").
      Load with the profile flag of any rfdi command (or FASTRTPS_DEFAULT_PROFILES_FILE=FILE). -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -14,7 +19,7 @@
       <transport_descriptor>
         <transport_id>rfdi_shm</transport_id>
         <type>SHM</type>
-        <segment_size>16777216</segment_size>
+        <segment_size>2097152</segment_size>
         <port_queue_capacity>4096</port_queue_capacity>
         <healthy_check_timeout_ms>100</healthy_check_timeout_ms>
       </transport_descriptor>

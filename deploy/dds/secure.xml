@@ -17,7 +17,7 @@
       <transport_descriptor>
         <transport_id>rfdi_shm</transport_id>
         <type>SHM</type>
-        <segment_size>16777216</segment_size>
+        <segment_size>2097152</segment_size>
         <port_queue_capacity>4096</port_queue_capacity>
         <healthy_check_timeout_ms>100</healthy_check_timeout_ms>
       </transport_descriptor>

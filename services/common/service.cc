@@ -1,6 +1,7 @@
 #include "services/common/service.h"
 
 #include <signal.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -9,6 +10,7 @@
 #include <thread>
 
 #include "common/config/config.h"
+#include "common/dds/health.h"
 #include "common/dds/names.h"
 #include "common/dds/node.h"
 #include "common/util/realtime.h"
@@ -168,6 +170,12 @@ int service_main(int argc, char** argv, const std::string& name,
   done.store(true);
   pthread_kill(signals.native_handle(), SIGTERM);
   signals.join();
+  rusage ended{};
+  getrusage(RUSAGE_SELF, &ended);
+  // Faults counted from the first RUNNING heartbeat: start-up's own (discovery mapping the peers'
+  // shared-memory segments, threads made) are not the loop's.
+  log->info("memory: peak RSS {} MiB; minor page faults while running: {}; major page faults: {}",
+            (ended.ru_maxrss + 512) / 1024, dds::minor_faults_since_running(), ended.ru_majflt);
   svc.reset();
   log->info("exit status {}", status);
   return status;

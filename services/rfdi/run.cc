@@ -38,6 +38,7 @@ struct Child {
   bool running = false;
   int status = 0;
   double cpu_s = 0.0;  // user + system, once it has exited
+  long peak_rss_kib = 0;  // its resident set's high-water mark (shared pages included)
 };
 
 void account(Child& c, int st, const rusage& ru) {
@@ -45,6 +46,7 @@ void account(Child& c, int st, const rusage& ru) {
   c.status = st;
   c.cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
             static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-6;
+  c.peak_rss_kib = ru.ru_maxrss;
 }
 
 std::string describe(const Child& c) {
@@ -409,6 +411,9 @@ int run_system(const RunFlags& f) {
   close(lock_fd);
   std::cerr << "rfdi run: CPU time (s):";
   for (const auto& c : children) std::fprintf(stderr, " %s %.2f", c.name.c_str(), c.cpu_s);
+  std::cerr << "\n";
+  std::cerr << "rfdi run: peak RSS (MiB):";
+  for (const auto& c : children) std::fprintf(stderr, " %s %.1f", c.name.c_str(), c.peak_rss_kib / 1024.0);
   std::cerr << "\n";
   if (status == 0) {
     std::cerr << "rfdi run: done in " << wall << " s";

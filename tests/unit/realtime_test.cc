@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 #include <sched.h>
+#include <sys/mman.h>
 #include <sys/wait.h>
+#include <pthread.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -38,6 +40,33 @@ long locked_kb() {
   return kb;
 }
 
+// VmRSS of /proc/self/status, kB (-1 if not found).
+long resident_kb() {
+  FILE* f = std::fopen("/proc/self/status", "r");
+  if (f == nullptr) return -1;
+  char line[256];
+  long kb = -1;
+  while (std::fgets(line, sizeof(line), f) != nullptr) {
+    if (std::sscanf(line, "VmRSS: %ld kB", &kb) == 1) break;
+  }
+  std::fclose(f);
+  return kb;
+}
+
+// How much of a fresh 64 MiB anonymous mapping, never touched, is resident after
+// apply_realtime(p) (kB), or -1 if memory could not be locked.
+long resident_of_untouched_mapping(rfdi::RealtimeParams p) {
+  const rfdi::RealtimeOutcome o = rfdi::apply_realtime(p);
+  if (!o.memory_locked) return -1;
+  const long before = resident_kb();
+  constexpr size_t kBytes = 64u << 20;
+  void* m = mmap(nullptr, kBytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (m == MAP_FAILED) return -1;
+  const long grown = resident_kb() - before;
+  munmap(m, kBytes);
+  return grown;
+}
+
 bool may_use_fifo() {
   sched_param sp{};
   sp.sched_priority = 1;
@@ -53,6 +82,8 @@ TEST(Realtime, TheDefaultsAskForFifo80AndLockedMemory) {
   EXPECT_TRUE(p.fifo);
   EXPECT_EQ(p.priority, 80);
   EXPECT_TRUE(p.lock_memory);
+  EXPECT_TRUE(p.lock_on_fault);
+  EXPECT_EQ(p.thread_stack_kib, 256);
   EXPECT_TRUE(p.cpus.empty());
   rfdi::ConfigBuilder b;
   b.set("realtime.policy=fifo");
@@ -94,6 +125,50 @@ TEST(Realtime, WhatItReportsIsWhatTheKernelSays) {
             }),
             0)
       << (allowed ? "SCHED_FIFO allowed here" : "SCHED_FIFO not allowed here");
+}
+
+// Locked all at once, a new mapping is populated whole; locked as touched, nothing of it until
+// it is used (the difference is the services' memory, README "Memory").
+TEST(Realtime, LockedOnFaultPagesComeInOnlyWhenTouched) {
+  rfdi::RealtimeParams p;
+  p.lock_memory = true;
+  p.lock_on_fault = false;
+  const long whole = in_child([&] {
+    const long kb = resident_of_untouched_mapping(p);
+    return kb < 0 ? 99 : (kb >= 60 * 1024 ? 0 : 1);
+  });
+  if (whole == 99) GTEST_SKIP() << "mlockall is not permitted here (RLIMIT_MEMLOCK, or AddressSanitizer)";
+  EXPECT_EQ(whole, 0) << "mlockall(MCL_CURRENT | MCL_FUTURE) left a new 64 MiB mapping unpopulated";
+  p.lock_on_fault = true;
+  EXPECT_EQ(in_child([&] {
+              const long kb = resident_of_untouched_mapping(p);
+              return kb < 0 ? 99 : (kb < 4 * 1024 ? 0 : 1);
+            }),
+            0)
+      << "with MCL_ONFAULT an untouched 64 MiB mapping became resident";
+}
+
+// Threads made after apply_realtime have the configured stack, and locking them costs that.
+TEST(Realtime, ThreadsMadeAfterwardsGetTheConfiguredStack) {
+  EXPECT_EQ(in_child([] {
+              rfdi::RealtimeParams p;
+              p.lock_memory = true;
+              p.lock_on_fault = true;
+              p.thread_stack_kib = 192;
+              const rfdi::RealtimeOutcome o = rfdi::apply_realtime(p);
+              if (o.thread_stack_kib != 192) return 1;
+              if (o.describe().find("thread stacks 192 KiB") == std::string::npos) return 2;
+              size_t size = 0;
+              std::thread t([&] {
+                pthread_attr_t a;
+                pthread_getattr_np(pthread_self(), &a);
+                pthread_attr_getstacksize(&a, &size);
+                pthread_attr_destroy(&a);
+              });
+              t.join();
+              return size == 192u * 1024 ? 0 : 3;
+            }),
+            0);
 }
 
 TEST(Realtime, ThreadsMadeAfterwardsInheritThePolicy) {
