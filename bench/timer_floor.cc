@@ -79,6 +79,7 @@ int main(int argc, char** argv) {
   rt.fifo = fifo > 0;
   rt.priority = fifo;
   rt.lock_memory = lock_memory;
+  rt.lock_on_fault = true;  // as the services lock it (realtime.lock_on_fault of the defaults)
   const rfdi::RealtimeOutcome o = rfdi::apply_realtime(rt);
   for (const auto& r : o.refused) std::fprintf(stderr, "rfdi_timer_floor: not permitted: %s\n", r.c_str());
   std::printf("scheduling: %s\n", o.describe().c_str());

@@ -42,7 +42,11 @@
         </builtin>
       </rtps>
     </participant>
-    <!-- Streams (state, torque, residual, signature, status, truth): reliable, 1 s of history at 1 kHz (longer histories make every write of a reliable writer with a lagging reader slower). -->
+    <!-- Streams (state, torque, residual, signature, status, truth): reliable, 1 s of history at 1 kHz (longer histories make every write of a reliable writer with a lagging reader slower).
+         A sample sent is not resent on a NACK for 10 ms (nackSupressionDuration): with Fast DDS's
+         0, each sample sent re-armed a timer per reader that fired at once, one wake-up of the
+         writer's event thread per sample (README "CPU per step"); a repair waits for the next
+         heartbeat (50 ms) anyway. -->
     <data_writer profile_name="stream_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1000</depth></historyQos>
@@ -57,6 +61,7 @@
         <initialHeartbeatDelay><sec>0</sec><nanosec>1000000</nanosec></initialHeartbeatDelay>
         <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
         <nackResponseDelay><sec>0</sec><nanosec>0</nanosec></nackResponseDelay>
+        <nackSupressionDuration><sec>0</sec><nanosec>10000000</nanosec></nackSupressionDuration>
       </times>
     </data_writer>
     <data_reader profile_name="stream_reader">
@@ -73,7 +78,10 @@
         <heartbeatResponseDelay><sec>0</sec><nanosec>0</nanosec></heartbeatResponseDelay>
       </times>
     </data_reader>
-    <!-- The state stream offers a 50 ms deadline; the supervisor requests it (dds.service_timeout_ms). -->
+    <!-- The state stream, as the other streams. It offered a 50 ms deadline, which the supervisor
+         requested; nothing read its status (the supervisor times the stream itself), and Fast DDS
+         2.9 re-arms a deadline's timer on every sample, waking the event thread of the plant and
+         of the supervisor at every step (README "CPU per step"). -->
     <data_writer profile_name="state_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1000</depth></historyQos>
@@ -82,13 +90,13 @@
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <data_sharing><kind>OFF</kind></data_sharing>
-        <deadline><period><sec>0</sec><nanosec>50000000</nanosec></period></deadline>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
       </qos>
       <times>
         <initialHeartbeatDelay><sec>0</sec><nanosec>1000000</nanosec></initialHeartbeatDelay>
         <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
         <nackResponseDelay><sec>0</sec><nanosec>0</nanosec></nackResponseDelay>
+        <nackSupressionDuration><sec>0</sec><nanosec>10000000</nanosec></nackSupressionDuration>
       </times>
     </data_writer>
     <data_reader profile_name="state_watch_reader">
@@ -99,7 +107,6 @@
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <data_sharing><kind>OFF</kind></data_sharing>
-        <deadline><period><sec>0</sec><nanosec>50000000</nanosec></period></deadline>
       </qos>
       <times>
         <initialAcknackDelay><sec>0</sec><nanosec>0</nanosec></initialAcknackDelay>
@@ -130,6 +137,7 @@
         <initialHeartbeatDelay><sec>0</sec><nanosec>1000000</nanosec></initialHeartbeatDelay>
         <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
         <nackResponseDelay><sec>0</sec><nanosec>0</nanosec></nackResponseDelay>
+        <nackSupressionDuration><sec>0</sec><nanosec>10000000</nanosec></nackSupressionDuration>
       </times>
     </data_writer>
     <data_reader profile_name="event_reader">

@@ -175,7 +175,8 @@ std::string join(const std::vector<std::string>& v) {
   return out.empty() ? "-" : out;
 }
 
-// The QoS announced by the endpoints of one side, e.g. "reliable volatile deadline 50ms"; where
+// The QoS announced by the endpoints of one side, e.g. "reliable volatile" (" deadline 50ms" if one
+// is offered); where
 // they differ, each distinct one.
 std::string qos_text(const std::vector<Endpoint>& eps) {
   std::set<std::string> kinds;

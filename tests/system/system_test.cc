@@ -383,8 +383,8 @@ TEST_F(System, ToolsSeeTopicsSamplesAndServices) {
   }
   EXPECT_EQ(topics["rfdi/plant/state"]["readers"],
             Json::array({"controller", "detector", "identifier", "recorder", "supervisor"}));
-  EXPECT_NE(topics["rfdi/plant/state"]["writer_qos"].get<std::string>().find("reliable volatile deadline 50ms"),
-            std::string::npos);
+  // The QoS as discovered: the state writer's profile (no deadline offered, deploy/dds/local.xml).
+  EXPECT_EQ(topics["rfdi/plant/state"]["writer_qos"].get<std::string>(), "reliable volatile");
 
   // Samples of the state stream, checked below against the recorder's trace of the same steps.
   ASSERT_EQ(wait_for(helper({rfdi_bin(), "echo", "rfdi/plant/state", "--domain", d, "--json", "-n", "50"},
