@@ -390,6 +390,9 @@ SystemParams ConfigBuilder::build() const {
   std::vector<int> cpus;
   k.require(parse_cpu_list(rt.cpus(), cpus), "realtime.cpus",
             "expected CPU numbers 0 to 1023, comma-separated (e.g. \"1\" or \"2,3\"), got '" + rt.cpus() + "'");
+  k.require(rt.loop_priority() >= rt.priority(), "realtime.loop_priority",
+            "must be at least realtime.priority (" + std::to_string(rt.priority()) + "), got " +
+                std::to_string(rt.loop_priority()));
   k.done();
 
   SystemParams s;
@@ -550,6 +553,7 @@ SystemParams ConfigBuilder::build() const {
   s.realtime.lock_memory = rt.lock_memory();
   s.realtime.lock_on_fault = rt.lock_on_fault();
   s.realtime.thread_stack_kib = rt.thread_stack_kib();
+  s.realtime.loop_priority = rt.loop_priority();
   s.realtime.cpus = cpus;
   if (const std::string unset = unset_params(s); !unset.empty()) {
     throw std::logic_error("configuration: build() left unset: " + unset);
@@ -682,6 +686,7 @@ std::string unset_params(const SystemParams& p) {
   number("service_timeout_s", p.service_timeout_s);
   count("realtime.priority", p.realtime.priority);
   count("realtime.thread_stack_kib", p.realtime.thread_stack_kib);
+  count("realtime.loop_priority", p.realtime.loop_priority);
   return out;
 }
 

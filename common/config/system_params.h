@@ -48,6 +48,7 @@ struct RealtimeParams {
   bool lock_memory = false;
   bool lock_on_fault = false;  // MCL_ONFAULT
   int thread_stack_kib = -1;   // applied with lock_memory
+  int loop_priority = -1;      // the plant's loop thread, with fifo
   std::vector<int> cpus;  // empty: any
 };
 

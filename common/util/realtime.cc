@@ -105,4 +105,16 @@ RealtimeOutcome apply_realtime(const RealtimeParams& p) {
   return o;
 }
 
+std::string raise_this_thread(int priority) {
+  int policy = 0;
+  sched_param sp{};
+  if (const int err = pthread_getschedparam(pthread_self(), &policy, &sp); err != 0) return reason(err);
+  if (policy != SCHED_FIFO) return "the thread is not at SCHED_FIFO";
+  sp.sched_priority = priority;
+  if (const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp); err != 0) {
+    return "SCHED_FIFO " + std::to_string(priority) + " (" + reason(err) + ")";
+  }
+  return "";
+}
+
 }  // namespace rfdi

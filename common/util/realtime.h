@@ -30,4 +30,8 @@ struct RealtimeOutcome {
 // Applies `p` to the calling process (its calling thread and every thread made after).
 [[nodiscard]] RealtimeOutcome apply_realtime(const RealtimeParams& p);
 
+// Raises the calling thread alone to SCHED_FIFO `priority` (a loop above the process's other
+// threads), if it runs at SCHED_FIFO already; "" if done, else why not.
+[[nodiscard]] std::string raise_this_thread(int priority);
+
 }  // namespace rfdi

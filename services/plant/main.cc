@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "common/rules/command_schedule.h"
+#include "common/util/realtime.h"
 #include "common/sim/simulation.h"
 #include "idl/rfdiPubSubTypes.h"
 #include "services/common/peers.h"
@@ -298,6 +299,13 @@ class PlantService : public Service {
   bool run_realtime() {
     const auto dt = std::chrono::nanoseconds(static_cast<int64_t>(p_.dt * 1e9));
     auto t0 = Clock::now() + 2ms;
+    if (p_.realtime.fifo && p_.realtime.loop_priority > p_.realtime.priority) {
+      if (const std::string why = raise_this_thread(p_.realtime.loop_priority); why.empty()) {
+        log_->info("realtime: the loop thread at SCHED_FIFO {}", p_.realtime.loop_priority);
+      } else {
+        log_->warn("realtime: the loop thread stays as it was: {}", why);
+      }
+    }
     log_->info("realtime: step 0 at mono_ns {}",
                std::chrono::duration_cast<std::chrono::nanoseconds>(t0.time_since_epoch()).count());
     while (plant_.step_index() < p_.steps) {

@@ -84,6 +84,7 @@ TEST(Realtime, TheDefaultsAskForFifo80AndLockedMemory) {
   EXPECT_TRUE(p.lock_memory);
   EXPECT_TRUE(p.lock_on_fault);
   EXPECT_EQ(p.thread_stack_kib, 256);
+  EXPECT_EQ(p.loop_priority, 81);
   EXPECT_TRUE(p.cpus.empty());
   rfdi::ConfigBuilder b;
   b.set("realtime.policy=fifo");
@@ -91,7 +92,7 @@ TEST(Realtime, TheDefaultsAskForFifo80AndLockedMemory) {
   const rfdi::RealtimeParams q = b.build().realtime;
   EXPECT_TRUE(q.fifo);
   EXPECT_EQ(q.cpus, (std::vector<int>{1, 3}));
-  for (const char* bad : {"realtime.policy=rr", "realtime.cpus=1,", "realtime.cpus=1,1", "realtime.cpus=1024",
+  for (const char* bad : {"realtime.loop_priority=79", "realtime.policy=rr", "realtime.cpus=1,", "realtime.cpus=1,1", "realtime.cpus=1024",
                           "realtime.cpus=a"}) {
     rfdi::ConfigBuilder c;
     c.set(bad);
@@ -186,6 +187,35 @@ TEST(Realtime, ThreadsMadeAfterwardsInheritThePolicy) {
               });
               t.join();
               return policy == SCHED_FIFO ? 0 : 2;
+            }),
+            0);
+}
+
+// The plant's loop thread above the rest: only the calling thread moves; a thread not at
+// SCHED_FIFO is left as it is and says so.
+TEST(Realtime, OneThreadRaisedAboveTheProcess) {
+  EXPECT_EQ(in_child([] { return rfdi::raise_this_thread(6).empty() ? 1 : 0; }), 0)
+      << "a normal-class thread was raised";
+  if (!may_use_fifo()) GTEST_SKIP() << "SCHED_FIFO is not allowed to this process";
+  EXPECT_EQ(in_child([] {
+              rfdi::RealtimeParams p;
+              p.fifo = true;
+              p.priority = 5;
+              if (!rfdi::apply_realtime(p).fifo) return 1;
+              int other = -1;
+              std::thread t([&] {  // made before the raise: stays at the process's 5
+                sched_param sp{};
+                int policy = 0;
+                pthread_getschedparam(pthread_self(), &policy, &sp);
+                other = sp.sched_priority;
+              });
+              t.join();
+              if (!rfdi::raise_this_thread(6).empty()) return 2;
+              sched_param sp{};
+              int policy = 0;
+              pthread_getschedparam(pthread_self(), &policy, &sp);
+              if (policy != SCHED_FIFO || sp.sched_priority != 6) return 3;
+              return other == 5 ? 0 : 4;
             }),
             0);
 }
