@@ -225,6 +225,22 @@ class System : public ::testing::Test {
     return runs_.back();
   }
 
+  // Why a run did not start, for a failed wait on its step 0 (the plant gives up after 60 s, so
+  // a test waits 45 s and asks while every service is still there): rfdi run's output, what
+  // discovery shows of each service's endpoints (rfdi topics), and the last lines of each log.
+  std::string why_not_started() {
+    std::string out = slurp(dir_ + "/run.out");
+    const std::string topics = dir_ + "/topics-at-failure.out";
+    wait_for(helper({rfdi_bin(), "topics", "--domain", std::to_string(domain_), "--json"}, topics),
+             std::chrono::seconds(20));
+    out += "\n--- rfdi topics:\n" + slurp(topics);
+    for (const char* s : {"plant", "controller", "detector", "identifier", "supervisor", "recorder"}) {
+      const std::string log = slurp(dir_ + "/" + s + ".log");
+      out += "\n--- " + std::string(s) + ".log (end):\n" + log.substr(log.size() > 1500 ? log.size() - 1500 : 0);
+    }
+    return out;
+  }
+
   // A process of the test's own (console, rogue): cleaned up after it.
   pid_t helper(const std::vector<std::string>& argv, const std::string& out) {
     helpers_.push_back(start(argv, out));

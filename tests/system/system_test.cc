@@ -115,7 +115,7 @@ TEST_P(KilledService, CriticalAlertAndTheArmStopsWithin100ms) {
   for (int attempt = 1;; ++attempt) {
     run = start_run({"--mode", "realtime", "--duration", "14", "--trace", dir_ + "/trace.csv"},
                     dir_ + "/run.json");
-    ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 14000 steps", 60s)) << slurp(dir_ + "/run.out");
+    ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 14000 steps", 45s)) << why_not_started();
     std::this_thread::sleep_for(3s);
     // The arm must be moving when the service dies. A stall of this VM longer than the plant's
     // miss limit (20 ms; the machine alone stalls that long now and then, README "Measured")
@@ -459,7 +459,7 @@ TEST_F(System, InjectedFaultIsDetectedClassifiedAndScored) {
   const pid_t run = start_run({"--mode", "realtime", "--duration", "8", "--config",
                                "deploy/scenarios/fault_free.pbtxt"},
                               dir_ + "/run.json");
-  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 8000 steps", 60s)) << slurp(dir_ + "/run.out");
+  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 8000 steps", 45s)) << why_not_started();
   std::this_thread::sleep_for(2s);
   const std::string d = std::to_string(domain_);
   // Refused before anything is sent: the arm has two joints.
@@ -538,7 +538,7 @@ TEST_F(System, CraftedSamplesAreRejectedCountedAndChangeNothing) {
   const std::vector<std::string> scenario = {"--fault", "joint=1,type=free_swinging,onset=18",
                                              "--duration", "24", "--set", "supervisor.apply_responses=true"};
   const pid_t run = start_run(scenario, dir_ + "/run.json");
-  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 24000 steps", 60s)) << slurp(dir_ + "/run.out");
+  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 24000 steps", 45s)) << why_not_started();
   const std::string rogue = bin_dir() + "/tests/rfdi_rogue";
   helper({rogue, std::to_string(domain_), "deploy/dds/local.xml", "400", "crafted"}, dir_ + "/rogue.out");
   ASSERT_EQ(wait_for(run, 300s), 0) << slurp(dir_ + "/run.out");
@@ -575,7 +575,7 @@ TEST_F(System, AStalledDetectorIsLostThenRecoveredAndTheReportSaysWhatIsMissing)
                                "supervisor.apply_responses=false", "--config",
                                "deploy/scenarios/fault_free.pbtxt"},
                               dir_ + "/run.json");
-  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 9000 steps", 60s)) << slurp(dir_ + "/run.out");
+  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 9000 steps", 45s)) << why_not_started();
   std::this_thread::sleep_for(2s);
   const pid_t detector = services().at("detector");
   ASSERT_EQ(kill(detector, SIGSTOP), 0);
@@ -629,7 +629,7 @@ TEST_F(System, ARestartedDetectorRejoinsWithinOneSecond) {
   for (const char* name : {"plant", "controller", "detector", "identifier", "supervisor", "recorder"}) {
     pids[name] = start_service(name, std::string(name) + ".log");
   }
-  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 14000 steps", 60s));
+  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 14000 steps", 45s)) << why_not_started();
   std::this_thread::sleep_for(3s);
   // A stall of a loaded machine may make the supervisor take a service for lost (and back) on its
   // own: only the lines and alerts of this kill and this restart count.
