@@ -150,13 +150,15 @@ TEST(Realtime, LockedOnFaultPagesComeInOnlyWhenTouched) {
 }
 
 // Threads made after apply_realtime have the configured stack, and locking them costs that.
+// Where memory cannot be locked (AddressSanitizer, whose stacks need room) stacks are left alone.
 TEST(Realtime, ThreadsMadeAfterwardsGetTheConfiguredStack) {
-  EXPECT_EQ(in_child([] {
+  const int status = in_child([] {
               rfdi::RealtimeParams p;
               p.lock_memory = true;
               p.lock_on_fault = true;
               p.thread_stack_kib = 192;
               const rfdi::RealtimeOutcome o = rfdi::apply_realtime(p);
+              if (o.thread_stack_kib == 0 && !o.memory_locked) return 99;  // nothing applied
               if (o.thread_stack_kib != 192) return 1;
               if (o.describe().find("thread stacks 192 KiB") == std::string::npos) return 2;
               size_t size = 0;
@@ -168,8 +170,9 @@ TEST(Realtime, ThreadsMadeAfterwardsGetTheConfiguredStack) {
               });
               t.join();
               return size == 192u * 1024 ? 0 : 3;
-            }),
-            0);
+            });
+  if (status == 99) GTEST_SKIP() << "mlockall is not permitted here (RLIMIT_MEMLOCK, or AddressSanitizer)";
+  EXPECT_EQ(status, 0);
 }
 
 TEST(Realtime, ThreadsMadeAfterwardsInheritThePolicy) {
