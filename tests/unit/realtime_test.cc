@@ -12,6 +12,7 @@
 
 #include <cstdio>
 #include <functional>
+#include <string>
 #include <thread>
 
 #include "common/config/config.h"
@@ -27,31 +28,21 @@ int in_child(const std::function<int()>& check) {
   return WIFEXITED(st) ? WEXITSTATUS(st) : 100;
 }
 
-// VmLck of /proc/self/status, kB (-1 if not found).
-long locked_kb() {
+// A "Name: N kB" field of /proc/self/status (VmLck, VmRSS), kB (-1 if not found).
+long status_kb(const char* field) {
   FILE* f = std::fopen("/proc/self/status", "r");
   if (f == nullptr) return -1;
+  const std::string format = std::string(field) + ": %ld kB";
   char line[256];
   long kb = -1;
   while (std::fgets(line, sizeof(line), f) != nullptr) {
-    if (std::sscanf(line, "VmLck: %ld kB", &kb) == 1) break;
+    if (std::sscanf(line, format.c_str(), &kb) == 1) break;
   }
   std::fclose(f);
   return kb;
 }
-
-// VmRSS of /proc/self/status, kB (-1 if not found).
-long resident_kb() {
-  FILE* f = std::fopen("/proc/self/status", "r");
-  if (f == nullptr) return -1;
-  char line[256];
-  long kb = -1;
-  while (std::fgets(line, sizeof(line), f) != nullptr) {
-    if (std::sscanf(line, "VmRSS: %ld kB", &kb) == 1) break;
-  }
-  std::fclose(f);
-  return kb;
-}
+long locked_kb() { return status_kb("VmLck"); }
+long resident_kb() { return status_kb("VmRSS"); }
 
 // How much of a fresh 64 MiB anonymous mapping, never touched, is resident after
 // apply_realtime(p) (kB), or -1 if memory could not be locked.
