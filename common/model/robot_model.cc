@@ -62,37 +62,9 @@ void Wam2Model::mass_matrix_dot(const Vec& q, const Vec& dq, Mat& dM) const {
   dM(1, 1) = 0.0;
 }
 
-namespace {
-
-// tanh(x) from one exp(): (1 - e^-2|x|) / (1 + e^-2|x|), within 2.3e-16 of std::tanh in absolute
-// terms (what the friction torque f_s tanh needs; relatively it is coarser below |x| ~ 1e-3) at
-// a fraction of its cost: std::tanh was a third of the plant's step.
-double tanh_abs_accurate(double x) {
-  // Beyond 19.1 the quotient rounds to 1 (and exp(-2|x|) would take libm's slow underflow path).
-  if (std::abs(x) > 20.0) return std::copysign(1.0, x);
-  const double e = std::exp(-2.0 * std::abs(x));
-  return std::copysign((1.0 - e) / (1.0 + e), x);
-}
-
-}  // namespace
-
-// Eq. (26) again, M and N = V_m q' + friction together (no gravity): the same terms as
-// mass_matrix(), coriolis_matrix() and friction(), in the same order of operations.
 bool Wam2Model::dynamics2(const Eigen::Vector2d& q, const Eigen::Vector2d& dq, Eigen::Matrix2d& M,
                           Eigen::Vector2d& N) const {
-  const double c2 = std::cos(q[1]);
-  const double s2 = p_.p2 * std::sin(q[1]);
-  M(0, 0) = p_.p1 + 2.0 * p_.p2 * c2;
-  M(0, 1) = M(1, 0) = p_.p3 + p_.p2 * c2;
-  M(1, 1) = p_.p3;
-  N[0] = (-s2 * dq[1]) * dq[0] + (-s2 * (dq[0] + dq[1])) * dq[1];
-  N[1] = (s2 * dq[0]) * dq[0] + 0.0 * dq[1];
-  for (int i = 0; i < 2; ++i) {
-    const double c = coulomb_model_ == CoulombModel::kSign
-                         ? sgn(dq[i])
-                         : tanh_abs_accurate(dq[i] / smoothing_speed_);
-    N[i] += fd_[i] * dq[i] + fs_[i] * c;
-  }
+  dynamics2_trig(std::cos(q[1]), std::sin(q[1]), dq, M, N);
   return true;
 }
 

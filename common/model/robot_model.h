@@ -89,6 +89,11 @@ class Wam2Model final : public RobotModel {
   void gravity(const Vec& q, Vec& g) const override;
   bool dynamics2(const Eigen::Vector2d& q, const Eigen::Vector2d& dq, Eigen::Matrix2d& M,
                  Eigen::Vector2d& N) const override;
+  // dynamics2() from cos q2 and sin q2 given: the plant's integrator carries them from stage to
+  // stage (Plant::integrate2) instead of calling sincos at every evaluation. Inline, not
+  // virtual: the plant's hot path.
+  void dynamics2_trig(double c2, double sin_q2, const Eigen::Vector2d& dq, Eigen::Matrix2d& M,
+                      Eigen::Vector2d& N) const;
   [[nodiscard]] std::unique_ptr<RobotModel> clone() const override;
 
   [[nodiscard]] const Wam2Params& params() const { return p_; }
@@ -96,5 +101,33 @@ class Wam2Model final : public RobotModel {
  private:
   Wam2Params p_;
 };
+
+// tanh(x) from one exp(): (1 - e^-2|x|) / (1 + e^-2|x|), within 2.3e-16 of std::tanh in absolute
+// terms (what the friction torque f_s tanh needs; relatively it is coarser below |x| ~ 1e-3) at
+// a fraction of its cost: std::tanh was a third of the plant's step.
+inline double tanh_abs_accurate(double x) {
+  // Beyond 19.1 the quotient rounds to 1 (and exp(-2|x|) would take libm's slow underflow path).
+  if (std::abs(x) > 20.0) return std::copysign(1.0, x);
+  const double e = std::exp(-2.0 * std::abs(x));
+  return std::copysign((1.0 - e) / (1.0 + e), x);
+}
+
+// Eq. (26) again, M and N = V_m q' + friction together (no gravity): the same terms as
+// mass_matrix(), coriolis_matrix() and friction(), in the same order of operations.
+inline void Wam2Model::dynamics2_trig(double c2, double sin_q2, const Eigen::Vector2d& dq,
+                                      Eigen::Matrix2d& M, Eigen::Vector2d& N) const {
+  const double s2 = p_.p2 * sin_q2;
+  M(0, 0) = p_.p1 + 2.0 * p_.p2 * c2;
+  M(0, 1) = M(1, 0) = p_.p3 + p_.p2 * c2;
+  M(1, 1) = p_.p3;
+  N[0] = (-s2 * dq[1]) * dq[0] + (-s2 * (dq[0] + dq[1])) * dq[1];
+  N[1] = (s2 * dq[0]) * dq[0] + 0.0 * dq[1];
+  for (int i = 0; i < 2; ++i) {
+    const double c = coulomb_model_ == CoulombModel::kSign
+                         ? sgn(dq[i])
+                         : tanh_abs_accurate(dq[i] / smoothing_speed_);
+    N[i] += fd_[i] * dq[i] + fs_[i] * c;
+  }
+}
 
 }  // namespace rfdi

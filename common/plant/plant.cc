@@ -76,11 +76,8 @@ Plant::Plant(std::unique_ptr<RobotModel> truth, PlantParams params)
   a1_ = 2.0 * (K * K - 1.0) * norm;
   a2_ = (1.0 - std::sqrt(2.0) * K + K * K) * norm;
   vx1_ = vx2_ = vy1_ = vy2_ = p_.dq0;  // start the filter in steady state on the true velocity
-  {
-    Eigen::Matrix2d M;
-    Eigen::Vector2d N;
-    fast2_ = n_ == 2 && robot_->dynamics2(Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(), M, N);
-  }
+  wam_ = dynamic_cast<const Wam2Model*>(robot_.get());
+  fast2_ = wam_ != nullptr;
 
   sample_.tau_applied = Vec::Zero(n_);
   truth_.zeta = truth_.zeta_bar = truth_.brake_torque = Vec::Zero(n_);
@@ -138,10 +135,9 @@ void Plant::derivative(double t, const Vec& q, const Vec& dq, Deriv& out) const 
   }
 }
 
-void Plant::derivative2(double t, const Eigen::Vector2d& q, const Eigen::Vector2d& dq,
-                        Deriv2& out, Eigen::Matrix2d& M) const {
-  Eigen::Vector2d N, tau_act;
-  robot_->dynamics2(q, dq, M, N);
+void Plant::derivative2(double t, const Eigen::Vector2d& dq, const Eigen::Matrix2d& M,
+                        const Eigen::Vector2d& N, Deriv2& out) const {
+  Eigen::Vector2d tau_act;
   for (int i = 0; i < 2; ++i) {
     tau_act[i] = actuator_torque(t, i);
     out.brake[i] = brake_torque(i, dq[i]);
@@ -161,6 +157,17 @@ void Plant::derivative2(double t, const Eigen::Vector2d& q, const Eigen::Vector2
       out.brake[i] = consumed[i] - tau_act[i];
     }
   }
+}
+
+Plant::Dynamics2 Plant::dynamics2(const Eigen::Vector2d& q, const Eigen::Vector2d& dq) {
+  if (cache_valid_ && q == cache_.q && dq == cache_.dq) return cache_;
+  Dynamics2 d;
+  d.q = q;
+  d.dq = dq;
+  d.c2 = std::cos(q[1]);
+  d.s2 = std::sin(q[1]);
+  wam_->dynamics2_trig(d.c2, d.s2, dq, d.M, d.N);
+  return d;
 }
 
 // Stops joint i dead. The impulse acts on joint i alone, so (with the held joints fixed) the
@@ -275,19 +282,51 @@ void Plant::integrate(double h, Vec& zeta_sum, Vec& brake_sum) {
   }
 }
 
+namespace {
+
+// cos and sin of q2 + d from those of q2 (the angle-addition formulas), with cos d and sin d from
+// their Taylor series: for |d| <= 1/64 the first omitted terms are below 1e-21, so the result is
+// as exact as sincos's, to rounding. A larger d (a joint faster than 60 rad/s over a 0.25 ms
+// sub-step) takes sincos.
+void trig_shifted(double q2, double c2, double s2, double d, double& c, double& s) {
+  if (std::abs(d) > 1.0 / 64) {
+    c = std::cos(q2 + d);
+    s = std::sin(q2 + d);
+    return;
+  }
+  const double d2 = d * d;
+  const double sin_d = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
+  const double cos_d = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+  c = c2 * cos_d - s2 * sin_d;
+  s = s2 * cos_d + c2 * sin_d;
+}
+
+}  // namespace
+
 // integrate() for two joints, on fixed-size vectors: the state leaves them only for
-// update_holds(), which may stop a joint.
+// update_holds(), which may stop a joint. Each sub-step evaluates M and N at its start (reused
+// from compute_truth_state() at the step's first) and carries cos q2, sin q2 from there to the
+// three later stages (trig_shifted), so sincos runs once per sub-step, not four times.
 void Plant::integrate2(double h, Vec& zeta_sum, Vec& brake_sum) {
   using V2 = Eigen::Vector2d;
   double t = k_ * p_.dt;
   V2 q(q_[0], q_[1]), dq(dq_[0], dq_[1]), zs = V2::Zero(), bs = V2::Zero();
   Deriv2 a, b, c, d;
-  Eigen::Matrix2d M;
+  // A later stage: q2 is the base's moved by `shift`, the velocity dqs.
+  auto stage = [&](double ts, const Dynamics2& base, double shift, const V2& dqs, Deriv2& out) {
+    double c2, s2;
+    trig_shifted(base.q[1], base.c2, base.s2, shift, c2, s2);
+    Eigen::Matrix2d M;
+    V2 N;
+    wam_->dynamics2_trig(c2, s2, dqs, M, N);
+    derivative2(ts, dqs, M, N, out);
+  };
   for (int s = 0; s < p_.substeps; ++s) {
-    derivative2(t, q, dq, a, M);
-    derivative2(t + 0.5 * h, q + 0.5 * h * a.dq, dq + 0.5 * h * a.ddq, b, M);
-    derivative2(t + 0.5 * h, q + 0.5 * h * b.dq, dq + 0.5 * h * b.ddq, c, M);
-    derivative2(t + h, q + h * c.dq, dq + h * c.ddq, d, M);
+    const Dynamics2 base = dynamics2(q, dq);
+    derivative2(t, dq, base.M, base.N, a);
+    stage(t + 0.5 * h, base, 0.5 * h * a.dq[1], dq + 0.5 * h * a.ddq, b);
+    stage(t + 0.5 * h, base, 0.5 * h * b.dq[1], dq + 0.5 * h * b.ddq, c);
+    stage(t + h, base, h * c.dq[1], dq + h * c.ddq, d);
     q += h / 6.0 * (a.dq + 2.0 * b.dq + 2.0 * c.dq + d.dq);
     dq += h / 6.0 * (a.ddq + 2.0 * b.ddq + 2.0 * c.ddq + d.ddq);
     zs += a.zeta + 2.0 * b.zeta + 2.0 * c.zeta + d.zeta;
@@ -343,10 +382,13 @@ void Plant::compute_truth_state() {
   truth_.dq = dq_;
   if (fast2_) {
     Deriv2 d;
-    Eigen::Matrix2d M;
-    derivative2(truth_.t, Eigen::Vector2d(q_[0], q_[1]), Eigen::Vector2d(dq_[0], dq_[1]), d, M);
+    cache_valid_ = false;
+    cache_ = dynamics2(Eigen::Vector2d(q_[0], q_[1]), Eigen::Vector2d(dq_[0], dq_[1]));
+    cache_valid_ = true;  // the next step's first evaluation, unless a hold changes the state
+    derivative2(truth_.t, cache_.dq, cache_.M, cache_.N, d);
     truth_.ddq = d.ddq;
-    truth_.zeta_bar = solve_constrained2(M, Eigen::Vector2d(truth_.zeta[0], truth_.zeta[1]), {});
+    truth_.zeta_bar =
+        solve_constrained2(cache_.M, Eigen::Vector2d(truth_.zeta[0], truth_.zeta[1]), {});
   } else {
     Deriv d = k1_;
     derivative(truth_.t, q_, dq_, d);

@@ -91,13 +91,22 @@ class Plant {
   void actuator_torque(double t, Vec& tau_act) const;
   [[nodiscard]] double actuator_torque(double t, int i) const;
   [[nodiscard]] double brake_torque(int i, double dq_i) const;
-  // The two-joint fast path (RobotModel::dynamics2): the same RK4 with fixed-size 2x2 algebra
-  // and the constrained mass matrix solved in closed form. Chosen at construction.
+  // The two-joint fast path (the WAM of eq. 26, Wam2Model::dynamics2_trig): the same RK4 with
+  // fixed-size 2x2 algebra and the constrained mass matrix solved in closed form. Chosen at
+  // construction.
   struct Deriv2 {
     Eigen::Vector2d dq, ddq, zeta, brake;
   };
-  void derivative2(double t, const Eigen::Vector2d& q, const Eigen::Vector2d& dq, Deriv2& out,
-                   Eigen::Matrix2d& M) const;
+  // M and N at a state, with the cos and sin of q2 they came from.
+  struct Dynamics2 {
+    Eigen::Vector2d q, dq, N;
+    Eigen::Matrix2d M;
+    double c2 = 0, s2 = 0;
+  };
+  // From cache_ when the state is the one compute_truth_state() evaluated (bit for bit).
+  [[nodiscard]] Dynamics2 dynamics2(const Eigen::Vector2d& q, const Eigen::Vector2d& dq);
+  void derivative2(double t, const Eigen::Vector2d& dq, const Eigen::Matrix2d& M,
+                   const Eigen::Vector2d& N, Deriv2& out) const;
   void integrate2(double h, Vec& zeta_sum, Vec& brake_sum);
   void integrate(double h, Vec& zeta_sum, Vec& brake_sum);
   void hold_joint(int i);
@@ -128,6 +137,9 @@ class Plant {
   // RK4 workspace.
   Deriv k1_, k2_, k3_, k4_;
   bool fast2_ = false;
+  const Wam2Model* wam_ = nullptr;  // the true robot, when it is the WAM (fast2_)
+  Dynamics2 cache_;
+  bool cache_valid_ = false;
 };
 
 }  // namespace rfdi

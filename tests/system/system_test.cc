@@ -118,15 +118,20 @@ TEST_P(KilledService, CriticalAlertAndTheArmStopsWithin100ms) {
     ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 14000 steps", 45s)) << why_not_started();
     std::this_thread::sleep_for(3s);
     // The arm must be moving when the service dies. A stall of this VM longer than the plant's
-    // miss limit (20 ms; the machine alone stalls that long now and then, README "Measured")
-    // trips the plant's watchdog first, and such a run tests nothing: it is run once more, and
-    // the test says so. A second one fails below.
+    // miss limit (20 ms) or the services' loss timeout (50 ms; the machine alone stalls that
+    // long now and then, README "Measured") brakes the arm first, by the plant's watchdog or by
+    // the supervisor's safe stop, and such a run tests nothing: it is run once more, and the
+    // test says so. A second one fails below.
     if (attempt > 1 || sanitized() ||
-        slurp(dir_ + "/plant.log").find("no torque command for") == std::string::npos) {
+        slurp(dir_ + "/plant.log").find("brakes engaged") == std::string::npos) {
       break;
     }
-    std::printf("the plant's watchdog braked the arm before the kill (a stall of the machine): "
-                "running the scenario again; the first run's files are in %s/attempt1\n", dir_.c_str());
+    std::printf("the arm was braked before the kill (a stall of the machine; plant.log: %s): "
+                "running the scenario again; the first run's files are in %s/attempt1\n",
+                slurp(dir_ + "/plant.log").find("no torque command for") != std::string::npos
+                    ? "the watchdog"
+                    : "a command",
+                dir_.c_str());
     kill(run, SIGTERM);
     ASSERT_GE(wait_for(run, 30s), 0);
     const std::filesystem::path old = std::filesystem::path(dir_) / "attempt1";
