@@ -48,6 +48,7 @@ Classifier::Classifier(int dof, ClassifierParams params)
     r.dq.resize(capacity_);
     r.q.resize(capacity_);
     r.sorted.resize(capacity_);
+    for (MonoQueue* m : {&r.q_max, &r.q_min, &r.dq_max}) m->slots.resize(capacity_);
   }
   order_.resize(capacity_);
   abs_tau_.resize(capacity_);
@@ -103,6 +104,7 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
     if (r.size == capacity_) {  // the oldest sample leaves the window
       const int o = r.head;
       remove_from_sums(i, o, r.size > 1 ? (o + 1) % capacity_ : -1);
+      for (MonoQueue* m : {&r.q_max, &r.q_min, &r.dq_max}) mono_pop(*m, o);
       const SortedSample key{std::abs(r.tau[o]), std::copysign(1.0, r.tau[o]) * r.act[o]};
       auto* first = r.sorted.data();
       auto* it = std::lower_bound(first, first + r.size, key.abs_tau,
@@ -120,6 +122,9 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
     r.dq[slot] = dq[i];
     r.q[slot] = q[i];
     add_to_sums(i, slot, r.size > 0 ? (slot - 1 + capacity_) % capacity_ : -1);
+    mono_push(r.q_max, slot, [&](int s) { return r.q[s]; });
+    mono_push(r.q_min, slot, [&](int s) { return -r.q[s]; });
+    mono_push(r.dq_max, slot, [&](int s) { return std::abs(r.dq[s]); });
     // Into the saturation order, after the samples of equal |tau| (a stable sort's order).
     const SortedSample in{std::abs(r.tau[slot]), std::copysign(1.0, r.tau[slot]) * r.act[slot]};
     auto* first = r.sorted.data();
@@ -187,22 +192,35 @@ void Classifier::for_each_segment(const Ring& r, F f) const {
   if (end > capacity_) f(0, end - capacity_);
 }
 
-void Classifier::finish_stats(int joint, Stats& st) const {
+template <typename Key>
+void Classifier::mono_push(MonoQueue& m, int slot, Key key) const {
+  const double v = key(slot);
+  while (m.size > 0 && key(m.slots[(m.head + m.size - 1) % capacity_]) <= v) --m.size;
+  m.slots[(m.head + m.size) % capacity_] = slot;
+  ++m.size;
+}
+
+void Classifier::mono_pop(MonoQueue& m, int slot) const {
+  if (m.size > 0 && m.slots[m.head] == slot) {
+    m.head = (m.head + 1) % capacity_;
+    --m.size;
+  }
+}
+
+void Classifier::count_over(int joint, Stats& st) const {
   const Ring& r = ring_[joint];
   const double threshold = st.best_m + p_.abs_tolerance;
-  st.q_min = st.q_max = q_at_detection_[joint];
+  int pos = 0, neg = 0;
   for_each_segment(r, [&](int first, int last) {
     for (int j = first; j < last; ++j) {
       const double tau = r.tau[j];
-      const bool above = std::abs(tau) > threshold;
-      st.over += above;
-      st.over_pos += above && tau > 0;
-      st.over_neg += above && tau < 0;
-      st.q_min = std::min(st.q_min, r.q[j]);
-      st.q_max = std::max(st.q_max, r.q[j]);
-      st.max_dq = std::max(st.max_dq, std::abs(r.dq[j]));
+      pos += tau > threshold;
+      neg += tau < -threshold;
     }
   });
+  st.over = pos + neg;
+  st.over_pos = pos;
+  st.over_neg = neg;
 }
 
 ClassFit Classifier::evaluate(int joint) {
@@ -276,12 +294,19 @@ ClassFit Classifier::evaluate(int joint) {
     if (j == n) break;
     const double sa = srt[j].sa, d = sa - srt[j].abs_tau;
     below += d * d;
+    // Every later clamp level costs at least `below` (the upper part is a sum of squares): none
+    // can beat the best once `below` reaches it. (The cost's expanded form rounds to within
+    // ~1e-15 up_sq of the sum of squares; the margin keeps the result that of the full scan.)
+    if (below - 1e-12 * up_sq >= best) break;
     up_sum -= sa;
     up_sq -= sa * sa;
   }
   st.best_cost = best;
   st.best_m = best_m;
-  finish_stats(joint, st);
+  count_over(joint, st);
+  st.q_min = std::min(q_at_detection_[joint], r.q[r.q_min.slots[r.q_min.head]]);
+  st.q_max = std::max(q_at_detection_[joint], r.q[r.q_max.slots[r.q_max.head]]);
+  st.max_dq = std::abs(r.dq[r.dq_max.slots[r.dq_max.head]]);
   return decide(joint, st);
 }
 
@@ -391,7 +416,13 @@ ClassFit Classifier::evaluate_batch(int joint) {
   }
   st.best_cost = best;
   st.best_m = best_m;
-  finish_stats(joint, st);
+  count_over(joint, st);
+  st.q_min = st.q_max = q_at_detection_[joint];
+  for (int j = 0; j < n; ++j) {
+    st.q_min = std::min(st.q_min, at(r.q, j));
+    st.q_max = std::max(st.q_max, at(r.q, j));
+    st.max_dq = std::max(st.max_dq, std::abs(at(r.dq, j)));
+  }
   return decide(joint, st);
 }
 

@@ -41,7 +41,9 @@
 // residuals' lag-1 products, expanded into sums of raw products) and its samples sorted by |tau|
 // for the saturation fit, so evaluate() costs one pass over the sorted samples instead of sorts
 // and passes per fit. The sums are recomputed from the samples each time the ring turns over, so
-// the rounding of the running subtractions never builds up. evaluate_batch() is the direct fit
+// the rounding of the running subtractions never builds up. The window's travel and top speed
+// come from monotone queues, the saturation fit's scan stops where no later clamp level can do
+// better. evaluate_batch() is the direct fit
 // the incremental one is checked against (tests/unit/classifier_test.cc): the same results to
 // rounding.
 #pragma once
@@ -167,11 +169,18 @@ class Classifier {
   struct SortedSample {
     double abs_tau, sa;
   };
+  // The slots of a window's running maximum of one value, oldest first and their values
+  // decreasing: the front is the window's maximum. Amortised O(1) a sample.
+  struct MonoQueue {
+    std::vector<int> slots;
+    int head = 0, size = 0;
+  };
   struct Ring {
     std::vector<double> t, tau, act, dq, q;
     int head = 0, size = 0;
     Sums sums;
     std::vector<SortedSample> sorted;  // the window's samples by |tau|, size entries
+    MonoQueue q_max, q_min, dq_max;    // of q, -q and |dq|
   };
   // What evaluate() decides from, by either fit.
   struct Stats {
@@ -190,8 +199,11 @@ class Classifier {
   // Over the window's samples in order, as (first, last) index ranges of the ring's arrays.
   template <typename F>
   void for_each_segment(const Ring& r, F f) const;
-  // The counts above best_m + abs_tolerance, the travel and the top speed (one pass).
-  void finish_stats(int joint, Stats& st) const;
+  // The counts above best_m + abs_tolerance (one pass over tau).
+  void count_over(int joint, Stats& st) const;
+  template <typename Key>
+  void mono_push(MonoQueue& m, int slot, Key key) const;
+  void mono_pop(MonoQueue& m, int slot) const;
   ClassifierParams p_;
   int n_, capacity_;
   std::vector<Ring> ring_;
