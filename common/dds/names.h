@@ -34,6 +34,7 @@ namespace profile {
 inline constexpr const char* kParticipant = "rfdi_participant";
 inline constexpr const char* kStreamWriter = "stream_writer";
 inline constexpr const char* kStreamReader = "stream_reader";
+inline constexpr const char* kRealtimeStreamReader = "realtime_stream_reader";
 inline constexpr const char* kStateWriter = "state_writer";
 inline constexpr const char* kStateWatchReader = "state_watch_reader";
 inline constexpr const char* kEventWriter = "event_writer";

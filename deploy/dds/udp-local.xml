@@ -68,6 +68,19 @@
         <heartbeatResponseDelay><sec>0</sec><nanosec>0</nanosec></heartbeatResponseDelay>
       </times>
     </data_reader>
+    <!-- A realtime run's stream readers that feed a service's step (not the recorder's): best effort,
+         the writers stay reliable. A sample repaired a writer heartbeat later is useless to a 1 kHz
+         loop, which skips to the newest step after a gap; the recorder's readers stay reliable. -->
+    <data_reader profile_name="realtime_stream_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1000</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+    </data_reader>
     <!-- The state stream, as the other streams. It offered a 50 ms deadline, which the supervisor
          requested; nothing read its status (the supervisor times the stream itself), and Fast DDS
          2.9 re-arms a deadline's timer on every sample, waking the event thread of the plant and

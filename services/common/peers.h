@@ -54,6 +54,18 @@ inline dds::Dispatch estimator_dispatch(const SystemParams& p) {
                               : dds::Dispatch::receive_thread();
 }
 
+// The profile of a stream reader that feeds a service's step (not the recorder's). Lockstep:
+// stream_reader, reliable, since every step waits for its sample. Realtime:
+// realtime_stream_reader, best effort: a sample repaired a heartbeat (50 ms) later is 50 steps
+// late and useless to a 1 kHz loop, which resynchronises to the newest step after a gap anyway;
+// the writers stay reliable, so the recorder's reliable readers still get every sample and the
+// report counts what any service lost. Measured: 11 % less CPU a step with every stream reader
+// best effort (README, "CPU per step").
+inline const char* input_stream_reader(const SystemParams& p) {
+  return p.mode == RunMode::kRealtime ? dds::profile::kRealtimeStreamReader
+                                      : dds::profile::kStreamReader;
+}
+
 // The DDS Security of a service: its own identity (its name) in dds.security_dir, if set.
 inline dds::Security security_of(const SystemParams& p, const char* service) {
   return {p.dds_security_dir, service};

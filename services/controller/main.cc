@@ -36,7 +36,7 @@ class ControllerService : public Service {
         lockstep_(p.mode == RunMode::kLockstep),
         join_(run_pace(p)),
         schedule_(p.supervisor.latency_steps),
-        state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, dds::profile::kStreamReader)),
+        state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, input_stream_reader(p))),
         accommodation_r_(node_.reader<msg::AccommodationCommandPubSubType>(dds::topic::kAccommodation, dds::profile::kEventReader)),
         // Only lockstep waits for the supervisor's progress.
         status_r_(lockstep_ ? node_.reader<msg::SupervisorStatusPubSubType>(dds::topic::kStatus, dds::profile::kStreamReader) : nullptr),

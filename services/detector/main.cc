@@ -26,7 +26,7 @@ class DetectorService : public Service {
         detector_(*model_, p.detector),
         n_(model_->dof()),
         join_(run_pace(p)),
-        state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, dds::profile::kStreamReader)),
+        state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, input_stream_reader(p))),
         residual_w_(node_.writer<msg::ResidualPubSubType>(dds::topic::kResidual, dds::profile::kStreamWriter)),
         detection_w_(node_.writer<msg::FaultDetectionPubSubType>(dds::topic::kDetection, dds::profile::kEventWriter)),
         health_(node_, dds::service::kDetector, p.heartbeat_period_s),

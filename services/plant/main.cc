@@ -57,7 +57,7 @@ class PlantService : public Service {
         n_(static_cast<int>(p.plant.q0.size())),
         state_w_(node_.writer<msg::JointStatePubSubType>(dds::topic::kState, dds::profile::kStateWriter)),
         truth_w_(node_.writer<msg::PlantTruthPubSubType>(dds::topic::kTruth, dds::profile::kStreamWriter)),
-        torque_r_(node_.reader<msg::TorqueCommandPubSubType>(dds::topic::kTorque, dds::profile::kStreamReader)),
+        torque_r_(node_.reader<msg::TorqueCommandPubSubType>(dds::topic::kTorque, input_stream_reader(p))),
         inject_r_(node_.reader<msg::FaultInjectionPubSubType>(dds::topic::kInject, dds::profile::kEventReader)),
         injected_w_(node_.writer<msg::InjectionResultPubSubType>(dds::topic::kInjected, dds::profile::kEventWriter)),
         alert_w_(node_.writer<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventWriter)),
