@@ -62,12 +62,6 @@ void Wam2Model::mass_matrix_dot(const Vec& q, const Vec& dq, Mat& dM) const {
   dM(1, 1) = 0.0;
 }
 
-bool Wam2Model::dynamics2(const Eigen::Vector2d& q, const Eigen::Vector2d& dq, Eigen::Matrix2d& M,
-                          Eigen::Vector2d& N) const {
-  dynamics2_trig(std::cos(q[1]), std::sin(q[1]), dq, M, N);
-  return true;
-}
-
 void Wam2Model::gravity(const Vec& q, Vec& g) const { g = Vec::Zero(q.size()); }
 
 std::unique_ptr<RobotModel> Wam2Model::clone() const {

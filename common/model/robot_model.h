@@ -43,15 +43,6 @@ class RobotModel {
   void friction(const Vec& dq, Vec& f) const;
   // N(q, q') = C q' + friction + g.
   void nonlinear_effects(const Vec& q, const Vec& dq, Vec& N) const;
-  // M(q) and N(q, q') of a two-joint model at once, in fixed size: the plant's hot path (one
-  // sin/cos pair for both, no run-time sizes). False, with nothing written, for a model that has
-  // no such form; the plant then takes the general path.
-  virtual bool dynamics2(const Eigen::Vector2d& q, const Eigen::Vector2d& dq, Eigen::Matrix2d& M,
-                         Eigen::Vector2d& N) const {
-    (void)q, (void)dq, (void)M, (void)N;
-    return false;
-  }
-
   [[nodiscard]] const Vec& viscous() const { return fd_; }
   [[nodiscard]] const Vec& coulomb() const { return fs_; }
   void set_coulomb_model(CoulombModel m, double smoothing_speed);
@@ -87,11 +78,9 @@ class Wam2Model final : public RobotModel {
   void coriolis_matrix(const Vec& q, const Vec& dq, Mat& C) const override;
   void mass_matrix_dot(const Vec& q, const Vec& dq, Mat& dM) const override;
   void gravity(const Vec& q, Vec& g) const override;
-  bool dynamics2(const Eigen::Vector2d& q, const Eigen::Vector2d& dq, Eigen::Matrix2d& M,
-                 Eigen::Vector2d& N) const override;
-  // dynamics2() from cos q2 and sin q2 given: the plant's integrator carries them from stage to
-  // stage (Plant::integrate2) instead of calling sincos at every evaluation. Inline, not
-  // virtual: the plant's hot path.
+  // M(q) and N(q, q') at once, in fixed size, from cos q2 and sin q2 given: the plant's hot
+  // path (Plant::integrate2 carries them from stage to stage instead of calling sincos at every
+  // evaluation). Inline, not virtual.
   void dynamics2_trig(double c2, double sin_q2, const Eigen::Vector2d& dq, Eigen::Matrix2d& M,
                       Eigen::Vector2d& N) const;
   [[nodiscard]] std::unique_ptr<RobotModel> clone() const override;

@@ -1,4 +1,5 @@
-// Faults injected into a running plant (rfdi/plant/inject) against the same faults configured.
+// Faults injected into a running plant (rfdi/plant/inject) against the same faults configured;
+// the plant's two-joint fast path against its general path.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -99,6 +100,70 @@ TEST(PlantInject, RejectsWhatCannotBeApplied) {
   f.tau_max = 0.5;
   for (size_t i = 0; i < Plant::kMaxFaults; ++i) plant.inject(f);
   EXPECT_THROW(plant.inject(f), std::invalid_argument);
+}
+
+// The WAM through RobotModel's general interface only (not a Wam2Model): the plant then takes its
+// general path, mass_matrix() and nonlinear_effects() at every evaluation, sin and cos of q2 each
+// time, M solved by LLT. A second computation of the same equations (eq. 26) for the fast path,
+// which carries sin and cos from stage to stage and solves M in closed form.
+class GeneralOnly final : public RobotModel {
+ public:
+  GeneralOnly(const Wam2Params& w, double smoothing) : wam_(w) {
+    fd_ = wam_.viscous();
+    fs_ = wam_.coulomb();
+    set_coulomb_model(CoulombModel::kSmooth, smoothing);
+  }
+  int dof() const override { return 2; }
+  std::string name() const override { return "wam2-general"; }
+  void mass_matrix(const Vec& q, Mat& M) const override { wam_.mass_matrix(q, M); }
+  void coriolis_matrix(const Vec& q, const Vec& dq, Mat& C) const override {
+    wam_.coriolis_matrix(q, dq, C);
+  }
+  void mass_matrix_dot(const Vec& q, const Vec& dq, Mat& dM) const override {
+    wam_.mass_matrix_dot(q, dq, dM);
+  }
+  void gravity(const Vec& q, Vec& g) const override { wam_.gravity(q, g); }
+  std::unique_ptr<RobotModel> clone() const override {
+    return std::make_unique<GeneralOnly>(wam_.params(), smoothing_speed_);
+  }
+
+ private:
+  Wam2Model wam_;
+};
+
+TEST(PlantFastPath, EqualsTheGeneralPathToRounding) {
+  // Every fault type, a brake that holds a joint (from 0.8 s), a power cut (from 1.2 s).
+  for (const std::string spec : {"", "joint=2,type=free_swinging,onset=0.3", "joint=1,type=ramp,onset=0.3,slope=0.3",
+                                 "joint=1,type=saturated,onset=0.3,tau_max=0.4", "joint=2,type=locked,onset=0.3"}) {
+    SCOPED_TRACE(spec);
+    const SystemParams p = params(spec.empty() ? std::vector<std::string>{} : std::vector<std::string>{spec});
+    ASSERT_FALSE(p.plant_ideal);
+    Plant fast(make_plant_robot(p), p.plant);
+    Plant general(std::make_unique<GeneralOnly>(p.truth, p.coulomb_smoothing), p.plant);
+    TorqueCommand cmd;
+    cmd.tau = Vec::Zero(2);
+    double max_q = 0, max_dq = 0, max_zeta = 0;
+    for (int k = 0; k < 2000; ++k) {
+      cmd.k = k;
+      for (int i = 0; i < 2; ++i) cmd.tau[i] = 2.0 * std::sin(0.003 * k + i);
+      cmd.brake[0] = k >= 800;
+      cmd.power_off[1] = k >= 1200;
+      fast.step(cmd);
+      general.step(cmd);
+      const PlantTruth& a = fast.truth();
+      const PlantTruth& b = general.truth();
+      ASSERT_EQ(a.held, b.held) << "step " << k;
+      max_q = std::max(max_q, (a.q - b.q).cwiseAbs().maxCoeff());
+      max_dq = std::max(max_dq, (a.dq - b.dq).cwiseAbs().maxCoeff());
+      max_zeta = std::max({max_zeta, (a.zeta - b.zeta).cwiseAbs().maxCoeff(),
+                           (a.brake_torque - b.brake_torque).cwiseAbs().maxCoeff()});
+    }
+    std::printf("fast against general path: |q| %.3g rad, |dq| %.3g rad/s, torque %.3g N*m\n",
+                max_q, max_dq, max_zeta);
+    EXPECT_LE(max_q, 1e-12);
+    EXPECT_LE(max_dq, 1e-10);
+    EXPECT_LE(max_zeta, 1e-10);
+  }
 }
 
 }  // namespace
