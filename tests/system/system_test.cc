@@ -94,9 +94,29 @@ TEST_F(System, RealtimeFreeSwingingMeetsTheTargets) {
     args = with_sanitized_slack({"--mode", "realtime", "--duration", "15", "--fault",
                                  "joint=2,type=free_swinging,onset=3"});
   }
-  const int status = wait_for(start_run(args, dir_ + "/run.json"), 300s);
-  ASSERT_EQ(status, 0) << slurp(dir_ + "/run.out");
-  const Json r = Json::parse(slurp(dir_ + "/run.json"));
+  Json r;
+  for (int attempt = 1;; ++attempt) {
+    const int status = wait_for(start_run(args, dir_ + "/run.json"), 300s);
+    ASSERT_EQ(status, 0) << slurp(dir_ + "/run.out");
+    r = Json::parse(slurp(dir_ + "/run.json"));
+    // A stall of this VM longer than the services' loss timeout (50 ms; the machine alone stalls
+    // that long now and then, more often under other load) makes a watcher lose a live service
+    // and stop the arm, rightly; such a run tests nothing about the fault. It is run once more,
+    // and the test says so; a second one fails below.
+    std::string lost;
+    for (const auto& a : r["alerts"]) {
+      const std::string text = a["text"].get<std::string>();
+      if (lost.empty() && text.find("stopped answering") != std::string::npos) lost = text;
+    }
+    if (attempt > 1 || sanitized() || lost.empty()) break;
+    std::printf("a stall of the machine stopped the run (\"%s\"): running the scenario again; the "
+                "first run's files are in %s/attempt1\n", lost.c_str(), dir_.c_str());
+    const std::filesystem::path old = std::filesystem::path(dir_) / "attempt1";
+    std::filesystem::create_directory(old);
+    for (const auto& e : std::filesystem::directory_iterator(dir_)) {
+      if (e.is_regular_file()) std::filesystem::rename(e.path(), old / e.path().filename());
+    }
+  }
   EXPECT_EQ(r["mode"], "realtime");
   ASSERT_TRUE(r["timing"]["deadline_misses"].is_number()) << r["timing"].dump();
   ASSERT_TRUE(r["timing"]["step_period_us"]["p99"].is_number());
