@@ -61,9 +61,10 @@ inline dds::Dispatch estimator_dispatch(const SystemParams& p) {
 // the writers stay reliable, so the recorder's reliable readers still get every sample and the
 // report counts what any service lost. Measured: 11 % less CPU a step with every stream reader
 // best effort (README, "CPU per step").
-inline const char* input_stream_reader(const SystemParams& p) {
-  return p.mode == RunMode::kRealtime ? dds::profile::kRealtimeStreamReader
-                                      : dds::profile::kStreamReader;
+// `lockstep_profile`: the reader's profile in lockstep (the supervisor's state watch has its own).
+inline const char* input_stream_reader(const SystemParams& p,
+                                       const char* lockstep_profile = dds::profile::kStreamReader) {
+  return p.mode == RunMode::kRealtime ? dds::profile::kRealtimeStreamReader : lockstep_profile;
 }
 
 // The DDS Security of a service: its own identity (its name) in dds.security_dir, if set.

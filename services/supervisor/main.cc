@@ -40,7 +40,7 @@ class SupervisorService : public Service {
         realtime_(p.mode == RunMode::kRealtime),
         timeout_(lost_after(p)),
         join_(run_pace(p)),
-        state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, p.mode == RunMode::kRealtime ? dds::profile::kRealtimeStreamReader : dds::profile::kStateWatchReader)),
+        state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, input_stream_reader(p, dds::profile::kStateWatchReader))),
         residual_r_(node_.reader<msg::ResidualPubSubType>(dds::topic::kResidual, input_stream_reader(p))),
         signature_r_(node_.reader<msg::FaultSignaturePubSubType>(dds::topic::kSignature, input_stream_reader(p))),
         ack_r_(node_.reader<msg::AlertAckPubSubType>(dds::topic::kAck, dds::profile::kEventReader)),

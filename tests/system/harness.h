@@ -12,6 +12,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -223,6 +224,19 @@ class System : public ::testing::Test {
   pid_t start_run(const std::vector<std::string>& extra, const std::string& report) {
     runs_.push_back(start(run_args(extra, report), dir_ + "/run.out"));
     return runs_.back();
+  }
+
+  // A run that tests nothing (a stall of the machine stopped it first) set aside for a second
+  // attempt: the run directory's files, but those named in `keep`, moved into attempt1/.
+  void set_aside_first_attempt(const std::vector<std::string>& keep = {}) {
+    const std::filesystem::path old = std::filesystem::path(dir_) / "attempt1";
+    std::filesystem::create_directory(old);
+    for (const auto& e : std::filesystem::directory_iterator(dir_)) {
+      const std::string n = e.path().filename().string();
+      if (e.is_regular_file() && std::find(keep.begin(), keep.end(), n) == keep.end()) {
+        std::filesystem::rename(e.path(), old / n);
+      }
+    }
   }
 
   // Why a run did not start, for a failed wait on its step 0 (the plant gives up after 60 s, so

@@ -188,14 +188,7 @@ class SeveralHosts : public System, public ::testing::WithParamInterface<const c
       wait_for(pid, 10s);
     }
     pids_.clear();
-    const std::filesystem::path old = std::filesystem::path(dir_) / "attempt1";
-    std::filesystem::create_directory(old);
-    for (const auto& e : std::filesystem::directory_iterator(dir_)) {
-      const std::string n = e.path().filename().string();
-      if (e.is_regular_file() && n != "udp.xml" && n != "secure-hosts.xml" && n != "server.out") {
-        std::filesystem::rename(e.path(), old / e.path().filename());
-      }
-    }
+    set_aside_first_attempt({"udp.xml", "secure-hosts.xml", "server.out"});
   }
 
   std::unique_ptr<Hosts> hosts_;

@@ -11,7 +11,6 @@
 
 #include <chrono>
 #include <cmath>
-#include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -111,11 +110,7 @@ TEST_F(System, RealtimeFreeSwingingMeetsTheTargets) {
     if (attempt > 1 || sanitized() || lost.empty()) break;
     std::printf("a stall of the machine stopped the run (\"%s\"): running the scenario again; the "
                 "first run's files are in %s/attempt1\n", lost.c_str(), dir_.c_str());
-    const std::filesystem::path old = std::filesystem::path(dir_) / "attempt1";
-    std::filesystem::create_directory(old);
-    for (const auto& e : std::filesystem::directory_iterator(dir_)) {
-      if (e.is_regular_file()) std::filesystem::rename(e.path(), old / e.path().filename());
-    }
+    set_aside_first_attempt();
   }
   EXPECT_EQ(r["mode"], "realtime");
   ASSERT_TRUE(r["timing"]["deadline_misses"].is_number()) << r["timing"].dump();
@@ -154,11 +149,7 @@ TEST_P(KilledService, CriticalAlertAndTheArmStopsWithin100ms) {
                 dir_.c_str());
     kill(run, SIGTERM);
     ASSERT_GE(wait_for(run, 30s), 0);
-    const std::filesystem::path old = std::filesystem::path(dir_) / "attempt1";
-    std::filesystem::create_directory(old);
-    for (const auto& e : std::filesystem::directory_iterator(dir_)) {
-      if (e.is_regular_file()) std::filesystem::rename(e.path(), old / e.path().filename());
-    }
+    set_aside_first_attempt();
   }
   const auto pids = services();
   ASSERT_TRUE(pids.count(victim));
