@@ -3,12 +3,14 @@
      Access-Permissions plugin reads it): make-credentials.sh signs it (S/MIME) with the
      permissions CA. Only authenticated participants join (their identity certificate signed by the
      identity CA, their permissions by the permissions CA); every rfdi topic is read- and
-     write-protected (a participant reads and writes only what its permissions grant), its payloads
-     are encrypted and its submessages (data, heartbeats, acknowledgements, gaps) encrypted and
-     authenticated per endpoint, so no participant without the key forges or replays a sample;
-     discovery and liveliness traffic is encrypted too. rtps_protection SIGN authenticates every
-     RTPS message of a participant, which the per-endpoint protection already covers for the
-     topics; it adds the builtin traffic. Domains 0 to 232: every domain id rfdi accepts. -->
+     write-protected (a participant reads and writes only what its permissions grant), and its
+     submessages (data with its payload, heartbeats, acknowledgements, gaps) are encrypted and
+     authenticated per endpoint (AES-GCM), so no participant without the key reads, forges or
+     replays a sample; discovery and liveliness traffic is encrypted too. Not used, being covered
+     by the submessage protection: a second encryption of each payload on its own
+     (data_protection_kind, which only adds to the submessage's for a sample relayed by a third
+     party, and rfdi has none) and a signature on every RTPS message (rtps_protection_kind). Both
+     on cost 1.6 times the step period. Domains 0 to 232: every domain id rfdi accepts. -->
 <dds>
   <domain_access_rules>
     <domain_rule>
@@ -19,7 +21,7 @@
       <enable_join_access_control>true</enable_join_access_control>
       <discovery_protection_kind>ENCRYPT</discovery_protection_kind>
       <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>
-      <rtps_protection_kind>SIGN</rtps_protection_kind>
+      <rtps_protection_kind>NONE</rtps_protection_kind>
       <topic_access_rules>
         <topic_rule>
           <topic_expression>rfdi/*</topic_expression>
@@ -28,7 +30,7 @@
           <enable_read_access_control>true</enable_read_access_control>
           <enable_write_access_control>true</enable_write_access_control>
           <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
-          <data_protection_kind>ENCRYPT</data_protection_kind>
+          <data_protection_kind>NONE</data_protection_kind>
         </topic_rule>
       </topic_access_rules>
     </domain_rule>

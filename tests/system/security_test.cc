@@ -105,7 +105,8 @@ TEST_P(SecuredLockstep, SameReportAsTheInProcessSimulation) {
   std::printf("secured lockstep %s: %s\n", GetParam(), run["timing"].dump().c_str());
 }
 
-INSTANTIATE_TEST_SUITE_P(Paper, SecuredLockstep, ::testing::Values("paper_free_swinging"));
+INSTANTIATE_TEST_SUITE_P(Paper, SecuredLockstep,
+                         ::testing::Values("paper_free_swinging", "paper_ramp", "paper_saturated"));
 
 // --- strangers -----------------------------------------------------------------------------------
 
