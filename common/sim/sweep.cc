@@ -165,6 +165,8 @@ struct Acc {
       ++s.first_confusion[row][confusion_column(j.first_class)];
       s.final_right += j.final_right();
       s.first_right += j.first_right();
+      s.true_ties += j.true_tie;
+      s.true_ties_free_swinging += j.true_tie && j.final_class == FaultClass::kFreeSwinging;
       changes_sum += j.class_changes;
       s.changes_max = std::max(s.changes_max, j.class_changes);
       ClassStats& cs = s.by_class[row];
@@ -337,6 +339,7 @@ Json stats_json(const SweepStats& s) {
           {"fault_free_runs", s.fault_free_runs},
           {"faulty_joints", s.faulty_joints},
           {"undetectable_joints", s.undetectable_joints},
+          {"true_ties", {{"locked_joints", s.true_ties}, {"final_free_swinging", s.true_ties_free_swinging}}},
           {"final_class_right_pct", jnum(s.final_right_pct())},
           {"first_committed_right_pct", jnum(s.first_right_pct())},
           {"class_changes", {{"mean", jnum(s.changes_mean)}, {"max", s.changes_max}}},
@@ -394,6 +397,10 @@ void mode_md(std::string& md, int mode, const SweepSummary& s) {
   row("**all**", all);
   confusion_md(md, "Final committed class", all.final_confusion);
   confusion_md(md, "First committed class", all.first_confusion);
+  md += "\nTrue ties (locked joints whose free-swinging twin never moved one encoder count; the "
+        "tie rule names them free-swinging, counted right): " +
+        std::to_string(all.true_ties) + ", " + std::to_string(all.true_ties_free_swinging) +
+        " of them ended free-swinging.\n";
   md +=
       "\nPer class, ms p50 / p90 (n):\n\n"
       "| class | joints | detection delay from onset | from \\|ζ\\| > μ | from α\\|ζ\\|/β > μ | "
@@ -599,8 +606,19 @@ void CaseMeter::add(double t, const PlantTruth& truth, const DetectorResult& det
   }
 }
 
-bool JointResult::final_right() const { return faulty && final_class == class_of(fault.type); }
-bool JointResult::first_right() const { return faulty && first_class == class_of(fault.type); }
+namespace {
+// The class a true tie between a locked and a free-swinging joint is given (the higher rank).
+FaultClass tie_winner() {
+  return tie_rank(FaultClass::kFreeSwinging) > tie_rank(FaultClass::kLocked) ? FaultClass::kFreeSwinging
+                                                                             : FaultClass::kLocked;
+}
+bool right(const JointResult& j, FaultClass cls) {
+  return j.faulty && (cls == class_of(j.fault.type) || (j.true_tie && cls == tie_winner()));
+}
+}  // namespace
+
+bool JointResult::final_right() const { return right(*this, final_class); }
+bool JointResult::first_right() const { return right(*this, first_class); }
 
 CaseResult make_result(const SweepCase& c, const CaseMeter& meter,
                        const std::vector<Diagnosis>& diagnoses,
@@ -659,6 +677,26 @@ CaseResult run_case(const SweepBase& base, const SweepCase& c) {
   CaseResult r =
       make_result(c, meter, sim.supervisor().diagnoses(), sim.evaluator().identification());
   r.steps = sim.steps_done();
+  // Each locked joint again, free-swinging from the same onset: does it move at all?
+  for (size_t f = 0; f < c.faults.size(); ++f) {
+    if (c.faults[f].type != FaultType::kLocked) continue;
+    SweepCase alt = c;
+    alt.faults[f].type = FaultType::kFreeSwinging;
+    const int joint = c.faults[f].joint;
+    const double from = c.faults[f].onset_s - 0.5 * p.dt;
+    double q0 = NAN, travel = 0.0;
+    Simulation other(case_params(base, alt));
+    other.run([&](const StepView& v) {
+      if (v.truth.t < from) return;
+      if (std::isnan(q0)) q0 = v.truth.q[joint];
+      travel = std::max(travel, std::abs(v.truth.q[joint] - q0));
+    });
+    JointResult& j = r.joints[joint];
+    j.free_travel = travel;
+    const auto& sen = p.plant.sensors;
+    const double count = sen.ideal || joint >= static_cast<int>(sen.quantum.size()) ? 0.0 : sen.quantum[joint];
+    j.true_tie = travel <= count;
+  }
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }
@@ -727,7 +765,7 @@ std::string cases_csv(const std::vector<SweepCase>& cases, const std::vector<Cas
       "first_class",     "t_first_s",        "final_class",
       "class_changes",   "time_to_final_ms", "fit",
       "fit_rel_error",   "ident_rel_rms",    "safe_ms",
-      "detectable"};
+      "detectable",      "free_travel",      "true_tie"};
   for (int j = 1; j <= kSweepJoints; ++j) {
     for (const char* c : kJointColumns) out += ",j" + std::to_string(j) + "_" + c;
   }
@@ -761,7 +799,8 @@ std::string cases_csv(const std::vector<SweepCase>& cases, const std::vector<Cas
              std::string(fault_class_name(j.first_class)) + "," + g(j.t_first_s) + "," +
              std::string(fault_class_name(j.final_class)) + "," + std::to_string(j.class_changes) +
              "," + g(j.time_to_final_ms) + "," + g(j.fit) + "," + g(j.fit_rel_error) + "," +
-             g(j.ident_rel_rms) + "," + g(j.safe_ms) + "," + b(j.detectable);
+             g(j.ident_rel_rms) + "," + g(j.safe_ms) + "," + b(j.detectable) + "," +
+             g(j.free_travel) + "," + (j.fault.type == FaultType::kLocked ? b(j.true_tie) : "");
     }
     out += "," + std::to_string(r.isolation_errors) + "," + std::to_string(r.false_alarms) + "," +
            std::to_string(r.steps);

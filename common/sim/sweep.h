@@ -175,6 +175,14 @@ struct JointResult {
   // sqrt(sum_err2 / samples) / sqrt(sum_fault2 / samples) of the evaluator's window.
   double ident_rel_rms = kNoValue;
   double safe_ms = kNoValue;  // applied: detection -> the joint held (lock or brake)
+  // Locked: how far the joint's true position moved from its onset on in the same case with this
+  // fault free-swinging instead (the counterfactual run), rad. When that stays within one encoder
+  // count the two faults leave the same measurements (the joint still, the same commands), so no
+  // diagnosis can tell them apart: a true tie, which the tie rule (tie_rank) gives to
+  // free-swinging. `true_tie` then counts free-swinging as right too.
+  double free_travel = kNoValue;
+  bool true_tie = false;
+  // The class given, or, in a true tie, the tie rule's class.
   [[nodiscard]] bool final_right() const;
   [[nodiscard]] bool first_right() const;
 };
@@ -228,6 +236,9 @@ struct SweepStats {
   int runs = 0, fault_free_runs = 0, faulty_joints = 0, undetectable_joints = 0;
   Confusion final_confusion{}, first_confusion{};
   int final_right = 0, first_right = 0;
+  // Detectable locked joints that were true ties (JointResult::true_tie), and how many of them
+  // ended free-swinging, the tie rule's class (counted right).
+  int true_ties = 0, true_ties_free_swinging = 0;
   double changes_mean = kNoValue;
   int changes_max = 0;
   std::array<ClassStats, 4> by_class{};  // by FaultType

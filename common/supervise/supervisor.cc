@@ -38,7 +38,7 @@ std::string format(const char* fmt, Args... args) {
   return buf;
 }
 bool param_changed(double now, double before) {
-  return std::abs(now - before) > 0.05 * std::max(std::abs(before), 1e-9);
+  return std::abs(now - before) > 0.005 * std::max(std::abs(before), 1e-9);
 }
 }  // namespace
 

@@ -347,6 +347,35 @@ TEST(SweepDeterminism, SameResultsTwiceAndOnAnyNumberOfThreads) {
   EXPECT_GT(first[0].steps, 0);
 }
 
+// The tie rule in the scoring: a locked joint whose free-swinging twin (the same case with that
+// fault free-swinging) never moves one encoder count is a true tie, and free-swinging counts as
+// right for it; a joint that locks while moving is not, and free-swinging is then wrong.
+TEST(TrueTie, OnlyWhenTheFreeSwingingTwinWouldNotMoveACount) {
+  const SweepBase base;
+  const std::vector<SweepCase> cases = standard_cases(1, peak_torques(base));
+  // Standard sweep cases (seed 1): 56, joint 1 locks while moving (its free twin swings 0.15 rad);
+  // 858, joint 2 locks as joint 1 goes free-swinging, and its free twin moves 1e-5 rad.
+  const CaseResult moving = run_case(base, cases.at(56)), still = run_case(base, cases.at(858));
+  const JointResult& m = moving.joints[0];
+  ASSERT_EQ(m.fault.type, FaultType::kLocked);
+  EXPECT_GT(m.free_travel, 1e-2);  // rad: the free twin swings
+  EXPECT_FALSE(m.true_tie);
+  const JointResult& s = still.joints[1];
+  ASSERT_EQ(s.fault.type, FaultType::kLocked);
+  const double count = 2 * M_PI / (4096 * 28);  // joint 2's encoder count (defaults.pbtxt)
+  EXPECT_LE(s.free_travel, count);
+  EXPECT_TRUE(s.true_tie);
+  // The scoring itself, on copies with another diagnosis.
+  JointResult tie = s, no_tie = m;
+  for (JointResult* j : {&tie, &no_tie}) j->final_class = j->first_class = FaultClass::kFreeSwinging;
+  EXPECT_TRUE(tie.final_right() && tie.first_right());
+  EXPECT_FALSE(no_tie.final_right() || no_tie.first_right());
+  tie.final_class = FaultClass::kLocked;  // the true class stays right
+  EXPECT_TRUE(tie.final_right());
+  tie.final_class = FaultClass::kRamp;
+  EXPECT_FALSE(tie.final_right());
+}
+
 // The small sweep's cases against the targets the diagnosis meets on the standard sweep, and,
 // for those it does not meet yet (README "Diagnosis across the fault space"), regression floors
 // at what it reaches now, named as such.
