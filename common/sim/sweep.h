@@ -198,7 +198,8 @@ struct CaseResult {
   double wall_s = 0.0;
 };
 
-// Runs one case (reads the configuration files). Throws ConfigError (bad base) and
+// Runs one case, and for each locked joint its free-swinging twin (JointResult::free_travel;
+// reads the configuration files). Throws ConfigError (bad base) and
 // std::invalid_argument (parameters the simulation rejects).
 [[nodiscard]] CaseResult run_case(const SweepBase& base, const SweepCase& c);
 // The result from a case's measurements and the supervisor's and evaluator's records (run_case's
