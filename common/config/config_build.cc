@@ -503,6 +503,8 @@ SystemParams ConfigBuilder::build() const {
   cf.ramp_exclusion_z = cl.ramp_exclusion_z();
   cf.ramp_max_slope = cl.ramp_max_slope();
   cf.ramp_max_onset_lead_s = cl.ramp_max_onset_lead_s();
+  cf.friction_fit_after_s = cl.friction_fit_after_s();
+  cf.friction_min_t_stat = cl.friction_min_t_stat();
   // Travel limits from the sensors: whole counts plus the span the encoder noise covers over
   // the longest window, 2 sqrt(2 ln N) sigma for N samples.
   {
@@ -521,6 +523,8 @@ SystemParams ConfigBuilder::build() const {
       // A still joint's velocity estimate dithers by more than the friction's smoothing speed,
       // so its estimated torque swings by a part of f_s: the tolerance floor.
       cf.noise_floor[i] = sen.ideal ? 0.0 : cl.noise_floor_fs_fraction() * s.model.fs[i];
+      cf.friction_viscous[i] = s.model.fd[i];
+      cf.friction_coulomb[i] = s.model.fs[i];
       sp.watch_travel[i] = su.watch_travel_counts() * q + noise + 1e-5;
     }
   }
@@ -680,6 +684,10 @@ std::string unset_params(const SystemParams& p) {
   number("classifier.ramp_exclusion_z", cl.ramp_exclusion_z);
   number("classifier.ramp_max_onset_lead_s", cl.ramp_max_onset_lead_s);
   number("classifier.ramp_max_slope", cl.ramp_max_slope);
+  number("classifier.friction_fit_after_s", cl.friction_fit_after_s);
+  number("classifier.friction_min_t_stat", cl.friction_min_t_stat);
+  first_n("classifier.friction_viscous", cl.friction_viscous);
+  first_n("classifier.friction_coulomb", cl.friction_coulomb);
   count("command_miss_limit", p.command_miss_limit);
   count("dds_domain", p.dds_domain);
   number("heartbeat_period_s", p.heartbeat_period_s);

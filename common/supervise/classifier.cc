@@ -40,7 +40,9 @@ Classifier::Classifier(int dof, ClassifierParams params)
       speed_before_stop_(dof, 0.0),
       t_detection_(dof, 0.0),
       history_(dof),
-      paused_(dof, false) {
+      paused_(dof, false),
+      pre_(dof),
+      friction_scale_(dof, 0.0) {
   for (auto& r : ring_) {
     r.t.resize(capacity_);
     r.tau.resize(capacity_);
@@ -73,6 +75,21 @@ void Classifier::on_detection(int joint, int64_t k, double q, double dq) {
     speed = std::abs(history_[joint][at_freeze] - history_[joint][before]) / (3 * p_.dt * p_.decimation);
   }
   speed_before_stop_[joint] = speed;
+  // c from the samples before the detection, if it is resolved.
+  {
+    const PreSums& ps = pre_[joint];
+    double c = 0.0;
+    if (ps.n > 2 && ps.ff > 0) {
+      c = ps.fz / ps.ff;
+      const double sres = std::max(0.0, ps.zz - c * ps.fz);
+      const double lag = ps.lag_zz - c * (ps.lag_zf + ps.lag_fz) + c * c * ps.lag_ff;
+      const double rho = sres > 0 ? std::clamp(lag / sres, 0.0, 0.99) : 0.0;
+      const double n_eff = std::max(2.0, ps.n * (1 - rho) / (1 + rho));
+      const double se = std::sqrt(sres / (ps.n - 1) / ps.ff * ps.n / n_eff);
+      if (!(std::abs(c) >= p_.friction_min_t_stat * se)) c = 0.0;
+    }
+    friction_scale_[joint] = c;
+  }
   t_detection_[joint] = k * p_.dt;
   start_k_[joint] = k + static_cast<int64_t>(std::llround(p_.settle_s / p_.dt));
 }
@@ -97,7 +114,25 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
   history_head_ = (history_head_ + 1) % kHistory;
   history_size_ = std::min(history_size_ + 1, kHistory);
   if (!signature_active) return;
+  if (first_k_ < 0) first_k_ = k;
+  const bool fit_friction = (k - first_k_) * p_.dt >= p_.friction_fit_after_s;
   for (int i = 0; i < n_; ++i) {
+    if (start_k_[i] < 0 && fit_friction) {
+      PreSums& ps = pre_[i];
+      const double f = model_friction(i, dq[i]), z = zeta_tau[i];
+      if (ps.n > 0) {
+        ps.lag_zz += z * ps.z_prev;
+        ps.lag_zf += z * ps.f_prev;
+        ps.lag_fz += f * ps.z_prev;
+        ps.lag_ff += f * ps.f_prev;
+      }
+      ps.n += 1;
+      ps.fz += f * z;
+      ps.ff += f * f;
+      ps.zz += z * z;
+      ps.z_prev = z;
+      ps.f_prev = f;
+    }
     if (start_k_[i] < 0 || k < start_k_[i] || paused_[i]) continue;
     Ring& r = ring_[i];
     bool turned_over = false;
@@ -118,7 +153,7 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
     const int slot = (r.head + r.size) % capacity_;
     r.t[slot] = k * p_.dt;
     r.tau[slot] = tau[i];
-    r.act[slot] = tau[i] - zeta_tau[i];
+    r.act[slot] = tau[i] - zeta_tau[i] + friction_scale_[i] * model_friction(i, dq[i]);
     r.dq[slot] = dq[i];
     r.q[slot] = q[i];
     add_to_sums(i, slot, r.size > 0 ? (slot - 1 + capacity_) % capacity_ : -1);
@@ -135,6 +170,12 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
     ++r.size;
     if (turned_over) rebuild_sums(i);
   }
+}
+
+double Classifier::model_friction(int joint, double dq) const {
+  const double fd = p_.friction_viscous[joint], fs = p_.friction_coulomb[joint];
+  if (!std::isfinite(fd) || !std::isfinite(fs)) return 0.0;
+  return fd * dq + (std::abs(dq) > p_.locked_max_speed ? std::copysign(fs, dq) : 0.0);
 }
 
 void Classifier::add_to_sums(int joint, int slot, int prev_slot) {

@@ -36,6 +36,17 @@
 // probable class; of equally probable ones the one whose response is the most cautious (see
 // tie_rank()); `confidence` is its probability.
 //
+// Friction correction: a true friction unlike the model's (a worn or cold joint) shows in the
+// signature as a torque that follows the motion, in a fault's window as much as before it, and
+// biases the slope and the clamp level it is fitted with. Before a joint's detection, with the
+// observer running, the signature is the model's error alone: its least-squares multiple c of
+// the model's friction at the measured speed, c = sum(F zeta^) / sum(F^2) (F's Coulomb term taken
+// as 0 below locked_max_speed, where the velocity estimate's sign is noise), is fixed at the
+// detection if it stands friction_min_t_stat standard errors from 0 (the residual's lag-1
+// autocorrelation discounting the sample count), and every later sample's delivered torque is
+// taken as tau - zeta^ + c F. Otherwise, and without the observer running before the detection,
+// c = 0.
+//
 // Samples are kept every `decimation` steps in a preallocated ring; evaluate() allocates nothing.
 // The fits are incremental: add() keeps the window's running sums (the line, the ray and the
 // residuals' lag-1 products, expanded into sums of raw products) and its samples sorted by |tau|
@@ -110,6 +121,14 @@ struct ClassifierParams {
   double ramp_max_onset_lead_s = NAN;
   // The fastest ramp of interest, N*m/s: a short window's steep line is not taken for one.
   double ramp_max_slope = NAN;
+  // Per joint, the model's friction F(q') = F_d q' + F_s sgn(q') (N*m s/rad, N*m; set by the
+  // configuration from the model), for the friction correction (see Classifier).
+  std::array<double, kMaxJoints> friction_viscous{NAN, NAN, NAN, NAN, NAN, NAN, NAN};
+  std::array<double, kMaxJoints> friction_coulomb{NAN, NAN, NAN, NAN, NAN, NAN, NAN};
+  // The friction correction's fit starts this long after the first sample (the observer's own
+  // start-up transient is not a friction), s.
+  double friction_fit_after_s = NAN;
+  double friction_min_t_stat = NAN;
 };
 
 // The outcome of one evaluation of one joint.
@@ -144,6 +163,8 @@ class Classifier {
   [[nodiscard]] double speed_before_stop(int joint) const { return speed_before_stop_[joint]; }
   // Time of joint i's detection, s (0 before it).
   [[nodiscard]] double detection_time(int joint) const { return t_detection_[joint]; }
+  // The friction correction's multiple c of joint i (0 until its detection; see above).
+  [[nodiscard]] double friction_scale(int joint) const { return friction_scale_[joint]; }
   static constexpr int kHistory = 64;  // decimated samples of every joint's position
   // Tests every class on joint i's window. No allocation.
   [[nodiscard]] ClassFit evaluate(int joint);
@@ -214,6 +235,16 @@ class Classifier {
   std::vector<std::array<double, kHistory>> history_;  // positions, ring
   int history_head_ = 0, history_size_ = 0;
   std::vector<bool> paused_;
+  // The friction correction: sums over the samples before the detection, and c.
+  [[nodiscard]] double model_friction(int joint, double dq) const;
+  struct PreSums {
+    double n = 0, fz = 0, ff = 0, zz = 0;
+    double lag_zz = 0, lag_zf = 0, lag_fz = 0, lag_ff = 0;  // x_j y_{j-1}
+    double z_prev = 0, f_prev = 0;
+  };
+  std::vector<PreSums> pre_;
+  std::vector<double> friction_scale_;
+  int64_t first_k_ = -1;
   std::vector<int> order_;  // workspace for the saturation fit
   std::vector<double> abs_tau_;
 };

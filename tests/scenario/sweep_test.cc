@@ -409,7 +409,7 @@ TEST(SmallSweep, MeetsTheTargetsAndHoldsTheFloors) {
   floor("advisory.first_committed_right", 90.0);
   floor("applied.final_class_right", 85.0);
   ceiling("advisory.ramp_slope_error_p90", 12.0);
-  ceiling("advisory.tau_max_error_p90", 10.0);
+  ceiling("advisory.tau_max_error_p90", 8.0);  // met on the standard sweep, 6.75 % on these 9
   // Met on the standard sweep (0.047), not on these 9 saturated joints (0.075).
   ceiling("advisory.identification_p90.saturated", 0.12);
   // Met: the targets.

@@ -58,6 +58,53 @@ TEST(Classifier, UnknownWhenNothingFits) {
   EXPECT_EQ(f.cls, FaultClass::kUnknown);
 }
 
+// The friction correction: a true friction 10 % above the model's puts 0.1 F(q') into the
+// signature before the detection and after it; fitted before, it is taken out of the clamp fit.
+// With the signature's noise alone before the detection, c stays 0. `excess` is the true
+// friction's excess over the model's, as a multiple of the model's F.
+ClassFit saturated_with_friction(double excess, double t_stat, double* c_out) {
+  ClassifierParams p = defaults();
+  p.friction_min_t_stat = t_stat;
+  Classifier c(1, p);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0, 0.05);
+  Vec tau(1), z(1), q(1), dq(1);
+  const int64_t detection = 10000, end = 20000;
+  for (int64_t k = 0; k < end; ++k) {
+    const double t = k * 1e-3;
+    tau[0] = 3.0 * std::sin(2 * t);
+    q[0] = 0.5 * std::sin(t);
+    dq[0] = 0.5 * std::cos(t);
+    const double model_f = p.friction_viscous[0] * dq[0] + std::copysign(p.friction_coulomb[0], dq[0]);
+    // The observer sees what the model does not: the friction's excess, and after the onset the
+    // clamp (the delivered torque clamp(tau, 1.2)).
+    const double act = k >= detection ? std::clamp(tau[0], -1.2, 1.2) : tau[0];
+    z[0] = tau[0] - act + excess * model_f + n(rng);
+    if (k == detection) c.on_detection(0, k, q[0], dq[0]);
+    c.add(k, tau, z, q, dq);
+  }
+  *c_out = c.friction_scale(0);
+  return c.evaluate(0);
+}
+
+TEST(FrictionCorrection, AFrictionUnlikeTheModelsIsFittedBeforeTheDetectionAndTakenOut) {
+  double c = 0;
+  const ClassFit on = saturated_with_friction(0.1, defaults().friction_min_t_stat, &c);
+  EXPECT_NEAR(c, 0.1, 0.01);
+  EXPECT_EQ(on.cls, FaultClass::kSaturated);
+  EXPECT_NEAR(on.tau_max, 1.2, 0.012);  // 1 %
+  // The same data uncorrected (a t-statistic no fit reaches): the clamp level is biased by the
+  // friction's excess, which is why the correction is there.
+  const ClassFit off = saturated_with_friction(0.1, 1e9, &c);
+  EXPECT_EQ(c, 0.0);
+  EXPECT_GT(std::abs(off.tau_max - 1.2), 0.015);
+  EXPECT_LT(std::abs(on.tau_max - 1.2), std::abs(off.tau_max - 1.2) / 2);
+  // The model's friction true: c is not resolved and stays 0; the fit is the plain one.
+  const ClassFit none = saturated_with_friction(0.0, defaults().friction_min_t_stat, &c);
+  EXPECT_EQ(c, 0.0);
+  EXPECT_NEAR(none.tau_max, 1.2, 0.012);
+}
+
 double p(const ClassFit& f, FaultClass c) { return f.candidates[static_cast<int>(c)]; }
 
 TEST(Candidates, SumToOneAndNameTheLeader) {
