@@ -153,7 +153,7 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
     const int slot = (r.head + r.size) % capacity_;
     r.t[slot] = k * p_.dt;
     r.tau[slot] = tau[i];
-    r.act[slot] = tau[i] - zeta_tau[i] + friction_scale_[i] * model_friction(i, dq[i]);
+    r.act[slot] = tau[i] - zeta_tau[i];
     r.dq[slot] = dq[i];
     r.q[slot] = q[i];
     add_to_sums(i, slot, r.size > 0 ? (slot - 1 + capacity_) % capacity_ : -1);
@@ -624,7 +624,42 @@ ClassFit Classifier::decide(int joint, const Stats& st) const {
   fit.confidence = fit.candidates[static_cast<int>(top)];
   if (fit.cls != FaultClass::kRamp) fit.slope = fit.ramp_start = 0.0;
   if (fit.cls != FaultClass::kSaturated) fit.tau_max = 0.0;
+  refine(joint, fit);
   return fit;
+}
+
+void Classifier::refine(int joint, ClassFit& fit) const {
+  const double c = friction_scale_[joint];
+  if (c == 0.0 || (fit.cls != FaultClass::kRamp && fit.cls != FaultClass::kSaturated)) return;
+  const Ring& r = ring_[joint];
+  const int n = r.size;
+  auto at = [&](const std::vector<double>& v, int j) { return v[(r.head + j) % capacity_]; };
+  auto act = [&](int j) { return at(r.act, j) + c * model_friction(joint, at(r.dq, j)); };
+  if (fit.cls == FaultClass::kRamp) {
+    // The same model as the decision's: the ray from the detection, or the free line.
+    const double td = t_detection_[joint];
+    const bool ray = fit.ramp_start == td;
+    double su = 0, sa = 0, suu = 0, sua = 0;
+    for (int j = 0; j < n; ++j) {
+      const double u = at(r.t, j) - td, a = act(j);
+      su += u, sa += a, suu += u * u, sua += u * a;
+    }
+    const double den = ray ? suu : suu - su * su / n;
+    if (den > 0) fit.slope = ray ? sua / den : (sua - su * sa / n) / den;
+    return;
+  }
+  // The clamp level again, over the samples above it: two passes from the decision's level.
+  double m = fit.tau_max;
+  for (int pass = 0; pass < 2; ++pass) {
+    double up = 0, s_up = 0;
+    for (int j = 0; j < n; ++j) {
+      const double tau = at(r.tau, j);
+      if (std::abs(tau) > m) up += 1, s_up += std::copysign(1.0, tau) * act(j);
+    }
+    if (!(up > 0) || !(s_up > 0)) return;
+    m = s_up / up;
+  }
+  fit.tau_max = m;
 }
 
 }  // namespace rfdi

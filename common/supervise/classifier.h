@@ -43,9 +43,11 @@
 // the model's friction at the measured speed, c = sum(F zeta^) / sum(F^2) (F's Coulomb term taken
 // as 0 below locked_max_speed, where the velocity estimate's sign is noise), is fixed at the
 // detection if it stands friction_min_t_stat standard errors from 0 (the residual's lag-1
-// autocorrelation discounting the sample count), and every later sample's delivered torque is
-// taken as tau - zeta^ + c F. Otherwise, and without the observer running before the detection,
-// c = 0.
+// autocorrelation discounting the sample count). The reported slope and tau_max are then fitted
+// again (refine()) on the delivered torque tau - zeta^ + c F, in the model the decision chose.
+// The class decision itself stays on tau - zeta^, so the correction never changes which classes
+// are possible, nor the responses that follow from them. Otherwise, and without the observer
+// running before the detection, c = 0.
 //
 // Samples are kept every `decimation` steps in a preallocated ring; evaluate() allocates nothing.
 // The fits are incremental: add() keeps the window's running sums (the line, the ray and the
@@ -214,6 +216,8 @@ class Classifier {
     double q_min = 0, q_max = 0;
   };
   [[nodiscard]] ClassFit decide(int joint, const Stats& st) const;
+  // The committed class's parameter on the friction-corrected delivered torque (see above).
+  void refine(int joint, ClassFit& fit) const;
   void add_to_sums(int joint, int slot, int prev_slot);
   void remove_from_sums(int joint, int slot, int next_slot);
   void rebuild_sums(int joint);
