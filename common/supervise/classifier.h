@@ -109,7 +109,7 @@ struct ClassifierParams {
   // Per joint, rad/s: a joint faster than this just before its detection that then stays still
   // has stopped dead (locked, decided after min_window_s instead of locked_min_window_s). The
   // configuration sets it to the speed from which a free joint, braked by its Coulomb friction
-  // alone, would coast four times the travel limit: sqrt(8 travel f_s / min M_ii). (The velocity
+  // alone, would coast eight times the travel limit: sqrt(16 travel f_s / min M_ii). (The velocity
   // estimate at the detection lags the joint's true speed: the margin covers it.)
   std::array<double, kMaxJoints> locked_onset_speed{NAN, NAN, NAN, NAN, NAN, NAN, NAN};
   double locked_min_window_s = NAN;
