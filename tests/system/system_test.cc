@@ -472,35 +472,51 @@ TEST_F(System, ToolsSayWhereTheyLookedWhenNothingAnswers) {
 // --- faults injected into a running system ------------------------------------------------------
 
 TEST_F(System, InjectedFaultIsDetectedClassifiedAndScored) {
-  const pid_t run = start_run({"--mode", "realtime", "--duration", "8", "--config",
-                               "deploy/scenarios/fault_free.pbtxt"},
-                              dir_ + "/run.json");
-  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 8000 steps", 45s)) << why_not_started();
-  std::this_thread::sleep_for(2s);
   const std::string d = std::to_string(domain_);
-  // Refused before anything is sent: the arm has two joints.
-  EXPECT_EQ(wait_for(helper({rfdi_bin(), "inject", "--fault", "joint=3,type=free_swinging", "--domain", d},
-                            dir_ + "/inject_bad.out"),
-                     30s),
-            2);
-  EXPECT_NE(slurp(dir_ + "/inject_bad.out").find("joint"), std::string::npos) << slurp(dir_ + "/inject_bad.out");
-  ASSERT_EQ(wait_for(helper({rfdi_bin(), "inject", "--fault", "joint=2,type=free_swinging", "--domain", d,
-                             "--who", "tester"},
-                            dir_ + "/inject.out"),
-                     30s),
-            0)
-      << slurp(dir_ + "/inject.out");
-  const std::string answer = slurp(dir_ + "/inject.out");
-  const auto at = answer.find("fault injected: joint 2 free_swinging from step ");
-  ASSERT_NE(at, std::string::npos) << answer;
-  const int64_t onset_step = std::stoll(answer.substr(at + 48));
-  EXPECT_GT(onset_step, 2000);
-  EXPECT_LT(onset_step, 8000);
-  ASSERT_EQ(wait_for(run, 60s), 0) << slurp(dir_ + "/run.out");
-  EXPECT_TRUE(wait_for_log(dir_ + "/plant.log", "fault injected by tester: joint 2", 1s));
+  int64_t onset_step = 0;
+  Json r;
+  for (int attempt = 1;; ++attempt) {
+    const pid_t run = start_run({"--mode", "realtime", "--duration", "8", "--config",
+                                 "deploy/scenarios/fault_free.pbtxt"},
+                                dir_ + "/run.json");
+    ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 8000 steps", 45s)) << why_not_started();
+    std::this_thread::sleep_for(2s);
+    // Refused before anything is sent: the arm has two joints.
+    EXPECT_EQ(wait_for(helper({rfdi_bin(), "inject", "--fault", "joint=3,type=free_swinging", "--domain", d},
+                              dir_ + "/inject_bad.out"),
+                       30s),
+              2);
+    EXPECT_NE(slurp(dir_ + "/inject_bad.out").find("joint"), std::string::npos) << slurp(dir_ + "/inject_bad.out");
+    ASSERT_EQ(wait_for(helper({rfdi_bin(), "inject", "--fault", "joint=2,type=free_swinging", "--domain", d,
+                               "--who", "tester"},
+                              dir_ + "/inject.out"),
+                       30s),
+              0)
+        << slurp(dir_ + "/inject.out");
+    const std::string answer = slurp(dir_ + "/inject.out");
+    const auto at = answer.find("fault injected: joint 2 free_swinging from step ");
+    ASSERT_NE(at, std::string::npos) << answer;
+    onset_step = std::stoll(answer.substr(at + 48));
+    EXPECT_GT(onset_step, 2000);
+    EXPECT_LT(onset_step, 8000);
+    ASSERT_EQ(wait_for(run, 60s), 0) << slurp(dir_ + "/run.out");
+    EXPECT_TRUE(wait_for_log(dir_ + "/plant.log", "fault injected by tester: joint 2", 1s));
+    r = Json::parse(slurp(dir_ + "/run.json"));
+    // A stall of the machine past the 50 ms loss timeout stops the arm before the class is known
+    // (seen once in a full suite: the supervisor silent for 57 ms, 3 s after the injection): run
+    // once more, as RealtimeFreeSwingingMeetsTheTargets does.
+    std::string lost;
+    for (const auto& a : r["alerts"]) {
+      const std::string text = a["text"].get<std::string>();
+      if (lost.empty() && text.find("stopped answering") != std::string::npos) lost = text;
+    }
+    if (attempt > 1 || sanitized() || lost.empty()) break;
+    std::printf("a stall of the machine stopped the run (\"%s\"): running it again; the first run's "
+                "files are in %s/attempt1\n", lost.c_str(), dir_.c_str());
+    set_aside_first_attempt();
+  }
 
   // The recorder scored it as a configured fault: listed, detected (no false alarm), classified.
-  const Json r = Json::parse(slurp(dir_ + "/run.json"));
   ASSERT_EQ(r["faults"].size(), 1u) << r["faults"].dump();
   EXPECT_EQ(r["faults"][0]["joint"], 2);
   EXPECT_EQ(r["faults"][0]["type"], "free_swinging");
