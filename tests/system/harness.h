@@ -228,6 +228,17 @@ class System : public ::testing::Test {
 
   // A run that tests nothing (a stall of the machine stopped it first) set aside for a second
   // attempt: the run directory's files, but those named in `keep`, moved into attempt1/.
+  // The first alert of a report that says a watcher lost a live service ("... stopped
+  // answering"), or "" if none: in a run that tests something else, the mark of a machine stall
+  // past the loss timeout, which stops the arm (the tests that meet it run once more).
+  static std::string stall_stop(const Json& report) {
+    for (const auto& a : report["alerts"]) {
+      const std::string text = a["text"].get<std::string>();
+      if (text.find("stopped answering") != std::string::npos) return text;
+    }
+    return "";
+  }
+
   void set_aside_first_attempt(const std::vector<std::string>& keep = {}) {
     const std::filesystem::path old = std::filesystem::path(dir_) / "attempt1";
     std::filesystem::create_directory(old);

@@ -102,11 +102,7 @@ TEST_F(System, RealtimeFreeSwingingMeetsTheTargets) {
     // that long now and then, more often under other load) makes a watcher lose a live service
     // and stop the arm, rightly; such a run tests nothing about the fault. It is run once more,
     // and the test says so; a second one fails below.
-    std::string lost;
-    for (const auto& a : r["alerts"]) {
-      const std::string text = a["text"].get<std::string>();
-      if (lost.empty() && text.find("stopped answering") != std::string::npos) lost = text;
-    }
+    const std::string lost = stall_stop(r);
     if (attempt > 1 || sanitized() || lost.empty()) break;
     std::printf("a stall of the machine stopped the run (\"%s\"): running the scenario again; the "
                 "first run's files are in %s/attempt1\n", lost.c_str(), dir_.c_str());
@@ -505,11 +501,7 @@ TEST_F(System, InjectedFaultIsDetectedClassifiedAndScored) {
     // A stall of the machine past the 50 ms loss timeout stops the arm before the class is known
     // (seen once in a full suite: the supervisor silent for 57 ms, 3 s after the injection): run
     // once more, as RealtimeFreeSwingingMeetsTheTargets does.
-    std::string lost;
-    for (const auto& a : r["alerts"]) {
-      const std::string text = a["text"].get<std::string>();
-      if (lost.empty() && text.find("stopped answering") != std::string::npos) lost = text;
-    }
+    const std::string lost = stall_stop(r);
     if (attempt > 1 || sanitized() || lost.empty()) break;
     std::printf("a stall of the machine stopped the run (\"%s\"): running it again; the first run's "
                 "files are in %s/attempt1\n", lost.c_str(), dir_.c_str());
