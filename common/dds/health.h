@@ -61,6 +61,7 @@ class HealthMonitor {
                          const std::function<void(const std::string&)>& on_reject = {});
   [[nodiscard]] const Peer* peer(const std::string& name) const { return watch_.peer(name); }
   [[nodiscard]] PeerWatch& watch() { return watch_; }
+  [[nodiscard]] const PeerWatch& watch() const { return watch_; }
   // Heartbeats rejected: malformed, or naming a service from a process that is not it.
   [[nodiscard]] uint64_t rejected() const { return watch_.rejected() + malformed_; }
   // True if process `pid` no longer exists on this host.

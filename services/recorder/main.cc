@@ -113,10 +113,19 @@ class RecorderService : public Service {
       const auto* plant = peers_.peer(dds::service::kPlant);
       const bool plant_done = plant != nullptr && (plant->last.state() == msg::FINISHED ||
                                                    plant->last.state() == msg::SHUTTING_DOWN);
-      // A plant that died: whatever it published is all there will be.
-      if (plant != nullptr && !plant_done && now - plant_checked_ > 20ms) {
+      // A plant that died, or that is alive but has said nothing for kPlantSilenceLimit (its
+      // writes blocked, the process stopped): whatever it published is all there will be. The
+      // silence is the one the recorder was awake for: PeerWatch does not count its own stalls.
+      if (plant != nullptr && !plant_done && !plant_gone_ && now - plant_checked_ > 20ms) {
         plant_checked_ = now;
-        plant_gone_ = peers_.watch().local(plant->last) && dds::HealthMonitor::process_gone(plant->last.pid());
+        if (peers_.watch().local(plant->last) && dds::HealthMonitor::process_gone(plant->last.pid())) {
+          plant_gone_ = true;
+          log_->warn("the plant (pid {}) is gone: recording up to step {}", plant->last.pid(), newest_k_);
+        } else if (now - plant->seen > plant_silence_limit()) {
+          plant_gone_ = true;
+          log_->warn("the plant (pid {}) has been silent for {:.1f} s: taken for gone, recording up to step {}",
+                     plant->last.pid(), std::chrono::duration<double>(now - plant->seen).count(), newest_k_);
+        }
       }
       if (plant_done || plant_gone_) {
         // FINISHED: every step; SHUTTING_DOWN: last_step steps were simulated, the states of
@@ -150,6 +159,14 @@ class RecorderService : public Service {
 
  private:
   enum Topic { kState, kTruth, kTorque, kResidual, kSignature, kStatus, kDiagnosis, kAlert, kInjected, kHealth };
+
+  // How long the plant may be silent before the recorder gives up on it: far longer than a peer
+  // may be before it is lost (a live plant beats every heartbeat period, finished or not), so that
+  // only a plant that will not be heard again ends the recording.
+  [[nodiscard]] std::chrono::nanoseconds plant_silence_limit() const {
+    return std::max<std::chrono::nanoseconds>(kPlantSilenceLimit, 2 * peers_.watch().timeout());
+  }
+  static constexpr std::chrono::seconds kPlantSilenceLimit{5};
 
   bool ready() const {
     return dds::Node::matched(state_r_) >= 1 && dds::Node::matched(truth_r_) >= 1 &&

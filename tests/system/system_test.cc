@@ -630,6 +630,33 @@ TEST_F(System, AStalledDetectorIsLostThenRecoveredAndTheReportSaysWhatIsMissing)
   EXPECT_NE(find_line(plant, "arm at rest"), nullptr) << "the safe stop never held the arm";
 }
 
+// The plant stopped (SIGSTOP) for good mid-run: alive, but silent. The recorder does not wait for
+// it forever: after 5 s of silence it takes the plant for gone and writes what it has (not
+// complete), and rfdi run then ends the run, killing the plant that would not stop.
+TEST_F(System, APlantAliveButSilentEndsTheRecordingAfterFiveSeconds) {
+  const pid_t run = start_run({"--mode", "realtime", "--duration", "40", "--config",
+                               "deploy/scenarios/fault_free.pbtxt"},
+                              dir_ + "/run.json");
+  ASSERT_TRUE(wait_for_log(dir_ + "/plant.log", "running 40000 steps", 45s)) << why_not_started();
+  std::this_thread::sleep_for(1s);
+  const pid_t plant = services().at("plant");
+  const int64_t t_stop = mono_ns();
+  ASSERT_EQ(kill(plant, SIGSTOP), 0);
+  const auto given_up = wait_for_log_line(dir_ + "/recorder.log", "has been silent for", t_stop, 30s);
+  kill(plant, SIGCONT);  // not needed to end it (SIGKILL is), but leaves nothing stopped on failure
+  ASSERT_TRUE(given_up) << slurp(dir_ + "/recorder.log");
+  const double after_s = ((*given_up)["mono_ns"].get<int64_t>() - t_stop) * 1e-9;
+  std::printf("the recorder gave up on the silent plant %.1f s after it was stopped\n", after_s);
+  EXPECT_GE(after_s, 5.0);
+  ASSERT_EQ(wait_for(run, 30s), 0) << slurp(dir_ + "/run.out");
+  const Json r = Json::parse(slurp(dir_ + "/run.json"));
+  EXPECT_FALSE(r["timing"]["complete"].get<bool>()) << r["timing"].dump();
+  // What came before the stop is scored: about a second of steps, of the 40,000.
+  const int64_t scored = r["steps"].get<int64_t>();
+  EXPECT_GT(scored, 200) << r["timing"].dump();
+  EXPECT_LT(scored, 40000) << r["timing"].dump();
+}
+
 // --- a service restarted by hand ------------------------------------------------------------------
 
 // The six services started one by one (as their systemd units do); the detector killed and
