@@ -505,6 +505,10 @@ SystemParams ConfigBuilder::build() const {
   cf.ramp_max_onset_lead_s = cl.ramp_max_onset_lead_s();
   cf.friction_fit_after_s = cl.friction_fit_after_s();
   cf.friction_min_t_stat = cl.friction_min_t_stat();
+  cf.coulomb_smoothing = s.model_coulomb_smoothing;
+  cf.locked_creep_travels = cl.locked_creep_travels();
+  cf.locked_creep_smoothing_s = cl.locked_creep_smoothing_s();
+  cf.locked_creep_friction_margin = cl.locked_creep_friction_margin();
   // Travel limits from the sensors: whole counts plus the span the encoder noise covers over
   // the longest window, 2 sqrt(2 ln N) sigma for N samples.
   {
@@ -525,6 +529,8 @@ SystemParams ConfigBuilder::build() const {
       cf.noise_floor[i] = sen.ideal ? 0.0 : cl.noise_floor_fs_fraction() * s.model.fs[i];
       cf.friction_viscous[i] = s.model.fd[i];
       cf.friction_coulomb[i] = s.model.fs[i];
+      cf.position_noise[i] =
+          sen.ideal ? 0.0 : std::sqrt(sen.noise_std[i] * sen.noise_std[i] + q * q / 12);
       sp.watch_travel[i] = su.watch_travel_counts() * q + noise + 1e-5;
     }
   }
@@ -686,8 +692,13 @@ std::string unset_params(const SystemParams& p) {
   number("classifier.ramp_max_slope", cl.ramp_max_slope);
   number("classifier.friction_fit_after_s", cl.friction_fit_after_s);
   number("classifier.friction_min_t_stat", cl.friction_min_t_stat);
+  number("classifier.coulomb_smoothing", cl.coulomb_smoothing);
+  number("classifier.locked_creep_travels", cl.locked_creep_travels);
+  number("classifier.locked_creep_smoothing_s", cl.locked_creep_smoothing_s);
+  number("classifier.locked_creep_friction_margin", cl.locked_creep_friction_margin);
   first_n("classifier.friction_viscous", cl.friction_viscous);
   first_n("classifier.friction_coulomb", cl.friction_coulomb);
+  first_n("classifier.position_noise", cl.position_noise);
   count("command_miss_limit", p.command_miss_limit);
   count("dds_domain", p.dds_domain);
   number("heartbeat_period_s", p.heartbeat_period_s);

@@ -533,6 +533,7 @@ void to_msg(const Diagnosis& d, uint32_t index, msg::FaultDiagnosis& m) {
   m.t_stat(f.t_stat);
   m.n_eff(f.n_eff);
   m.travel(f.travel);
+  m.creep(f.creep);
   m.candidates().assign(f.candidates.begin(), f.candidates.end());
   m.committed(d.committed());
 }
@@ -580,6 +581,7 @@ std::string from_msg(const msg::FaultDiagnosis& m, const WireBounds& b, Diagnosi
   f.t_stat = m.t_stat();
   f.n_eff = m.n_eff();
   f.travel = m.travel();
+  f.creep = m.creep();
   std::copy(m.candidates().begin(), m.candidates().end(), f.candidates.begin());
   // The evidence may be NaN legitimately (a fit that was not possible; the report writes it as
   // null); the class and the parameters it names may not.

@@ -104,7 +104,8 @@ Json make_report(const SystemParams& p, const std::string& mode, int64_t steps,
                       {"tolerance_nm", d.fit.tolerance},
                       {"ramp_t_stat", d.fit.t_stat},
                       {"n_eff", d.fit.n_eff},
-                      {"travel_rad", d.fit.travel}}},
+                      {"travel_rad", d.fit.travel},
+                      {"creep_rad", d.fit.creep}}},
                     {"candidates", candidates},
                     {"committed", d.committed()}});
   }

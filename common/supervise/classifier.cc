@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numeric>
 
+#include <Eigen/LU>
+
 namespace rfdi {
 
 std::string_view fault_class_name(FaultClass c) {
@@ -40,6 +42,13 @@ Classifier::Classifier(int dof, ClassifierParams params)
       speed_before_stop_(dof, 0.0),
       t_detection_(dof, 0.0),
       history_(dof),
+      creep_history_(dof),
+      fast_history_(dof),
+      stopped_fast_(dof, false),
+      pre_c_smooth_(dof, 0.0),
+      pre_creep_lo_(dof, 0.0),
+      pre_creep_hi_(dof, 0.0),
+      pre_c_fresh_(dof, true),
       paused_(dof, false),
       pre_(dof),
       friction_scale_(dof, 0.0) {
@@ -49,8 +58,11 @@ Classifier::Classifier(int dof, ClassifierParams params)
     r.act.resize(capacity_);
     r.dq.resize(capacity_);
     r.q.resize(capacity_);
+    r.creep.resize(capacity_);
     r.sorted.resize(capacity_);
-    for (MonoQueue* m : {&r.q_max, &r.q_min, &r.dq_max}) m->slots.resize(capacity_);
+    for (MonoQueue* m : {&r.q_max, &r.q_min, &r.dq_max, &r.creep_max, &r.creep_min}) {
+      m->slots.resize(capacity_);
+    }
   }
   order_.resize(capacity_);
   abs_tau_.resize(capacity_);
@@ -75,6 +87,20 @@ void Classifier::on_detection(int joint, int64_t k, double q, double dq) {
     speed = std::abs(history_[joint][at_freeze] - history_[joint][before]) / (3 * p_.dt * p_.decimation);
   }
   speed_before_stop_[joint] = speed;
+  stopped_fast_[joint] = stopped_faster_than_friction(joint, q, frozen);
+  // The twin's creep over the frozen stretch, oldest sample first; the window's continues it.
+  {
+    double x = 0, lo = 0, hi = 0;
+    for (int back = frozen - 1; back >= 0; --back) {
+      const int idx = (history_head_ - 1 - back + 2 * kHistory) % kHistory;
+      x += creep_history_[joint][idx] * p_.dt * p_.decimation;
+      lo = std::min(lo, x);
+      hi = std::max(hi, x);
+    }
+    ring_[joint].creep_pos = x;
+    pre_creep_lo_[joint] = lo;
+    pre_creep_hi_[joint] = hi;
+  }
   // c from the samples before the detection, if it is resolved.
   {
     const PreSums& ps = pre_[joint];
@@ -94,9 +120,63 @@ void Classifier::on_detection(int joint, int64_t k, double q, double dq) {
   start_k_[joint] = k + static_cast<int64_t>(std::llround(p_.settle_s / p_.dt));
 }
 
+bool Classifier::stopped_faster_than_friction(int joint, double q, int frozen) const {
+  const double limit = p_.locked_max_travel[joint];
+  if (frozen < 1) return false;
+  const auto at = [&](int back) {  // the position `back` steps before the newest
+    return fast_history_[joint][(fast_head_ - 1 - back + 2 * kFastHistory) % kFastHistory];
+  };
+  // The freeze at full rate: the oldest of the newest steps within a third of the limit (a
+  // couple of counts) of where the newest kStopMinFrozen are; a coasting joint's last stretch
+  // within the whole limit would be taken for frozen, and its deceleration missed.
+  if (fast_size_ < kStopMinFrozen) return false;
+  double q_ref = 0;
+  for (int b = 0; b < kStopMinFrozen; ++b) q_ref += at(b);
+  q_ref /= kStopMinFrozen;
+  int fz = 0;
+  while (fz < fast_size_ && std::abs(at(fz) - q_ref) <= limit / 3) ++fz;
+  if (fz < kStopMinFrozen || fz + kStopFit > fast_size_) return false;
+  // Where it froze: the mean of the frozen steps.
+  double q_f = 0;
+  for (int b = 0; b < fz; ++b) q_f += at(b);
+  q_f /= fz;
+  // The parabola through the kStopFit steps before, in x = t - t_last (s), x <= 0:
+  // q = b0 + b1 x + b2 x^2, so b1 is the speed and 2 b2 the acceleration at its last step.
+  Eigen::Matrix3d xtx = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d xty = Eigen::Vector3d::Zero();
+  for (int j = 0; j < kStopFit; ++j) {
+    const double x = -j * p_.dt, y = at(fz + j) - q_f;
+    const Eigen::Vector3d row(1.0, x, x * x);
+    xtx.noalias() += row * row.transpose();
+    xty.noalias() += row * y;
+  }
+  const Eigen::Matrix3d cov = xtx.inverse();
+  const Eigen::Vector3d b = cov * xty;
+  double ssr = 0;
+  for (int j = 0; j < kStopFit; ++j) {
+    const double x = -j * p_.dt, e = at(fz + j) - q_f - (b[0] + b[1] * x + b[2] * x * x);
+    ssr += e * e;
+  }
+  // The noise: the fit's residual, and no less than the encoder's. A residual well above the
+  // encoder's is a motion the parabola does not describe (the fault's onset within the fitted
+  // steps: the acceleration changed): no test.
+  const double sigma = p_.position_noise[joint];
+  const double s2 = std::max(ssr / (kStopFit - 3), sigma * sigma);
+  const double se_d = std::sqrt(s2 * cov(0, 0) + s2 / fz), se_v = std::sqrt(s2 * cov(1, 1));
+  const double se_a = 2 * std::sqrt(s2 * cov(2, 2));
+  const double v = std::abs(b[1]) - 3 * se_v;
+  if (!(v > 0)) return false;
+  // The deceleration it was under (positive: slowing), at its most: a free or ramp joint slows
+  // no faster than that on its way to rest.
+  const double decel = std::max(0.0, -2 * b[2] * (b[1] > 0 ? 1 : -1)) + 3 * se_a;
+  const double d = std::abs(b[0]) + 3 * se_d;
+  return v * v > kStopMargin * 2 * decel * d;
+}
+
 void Classifier::resume(int joint, int64_t k) {
   if (!paused_[joint]) return;
   paused_[joint] = false;
+  ring_[joint].c_fresh = true;
   if (start_k_[joint] >= 0) {
     start_k_[joint] = std::max(start_k_[joint], k + static_cast<int64_t>(std::llround(p_.settle_s / p_.dt)));
   }
@@ -109,8 +189,20 @@ int64_t Classifier::first_evaluation_step() const {
 
 void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& q,
                      const Vec& dq, bool signature_active) {
+  for (int i = 0; i < n_; ++i) fast_history_[i][fast_head_] = q[i];
+  fast_head_ = (fast_head_ + 1) % kFastHistory;
+  fast_size_ = std::min(fast_size_ + 1, kFastHistory);
   if (k % p_.decimation != 0) return;
-  for (int i = 0; i < n_; ++i) history_[i][history_head_] = q[i];
+  for (int i = 0; i < n_; ++i) {
+    history_[i][history_head_] = q[i];
+    double v = 0.0;
+    if (signature_active && start_k_[i] < 0) {
+      bool fresh = pre_c_fresh_[i];
+      v = creep_speed(i, creep_torque(i, tau[i] - zeta_tau[i], dq[i], pre_c_smooth_[i], fresh));
+      pre_c_fresh_[i] = fresh;
+    }
+    creep_history_[i][history_head_] = v;
+  }
   history_head_ = (history_head_ + 1) % kHistory;
   history_size_ = std::min(history_size_ + 1, kHistory);
   if (!signature_active) return;
@@ -139,7 +231,7 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
     if (r.size == capacity_) {  // the oldest sample leaves the window
       const int o = r.head;
       remove_from_sums(i, o, r.size > 1 ? (o + 1) % capacity_ : -1);
-      for (MonoQueue* m : {&r.q_max, &r.q_min, &r.dq_max}) mono_pop(*m, o);
+      for (MonoQueue* m : {&r.q_max, &r.q_min, &r.dq_max, &r.creep_max, &r.creep_min}) mono_pop(*m, o);
       const SortedSample key{std::abs(r.tau[o]), std::copysign(1.0, r.tau[o]) * r.act[o]};
       auto* first = r.sorted.data();
       auto* it = std::lower_bound(first, first + r.size, key.abs_tau,
@@ -160,6 +252,13 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
     mono_push(r.q_max, slot, [&](int s) { return r.q[s]; });
     mono_push(r.q_min, slot, [&](int s) { return -r.q[s]; });
     mono_push(r.dq_max, slot, [&](int s) { return std::abs(r.dq[s]); });
+    // The free twin's creep (see the header): the torque the joint takes less the model's
+    // friction at its velocity estimate, smoothed, mapped to the creep speed and integrated.
+    r.creep_pos += creep_speed(i, creep_torque(i, r.act[slot], dq[i], r.c_smooth, r.c_fresh)) *
+                   p_.dt * p_.decimation;
+    r.creep[slot] = r.creep_pos;
+    mono_push(r.creep_max, slot, [&](int s) { return r.creep[s]; });
+    mono_push(r.creep_min, slot, [&](int s) { return -r.creep[s]; });
     // Into the saturation order, after the samples of equal |tau| (a stable sort's order).
     const SortedSample in{std::abs(r.tau[slot]), std::copysign(1.0, r.tau[slot]) * r.act[slot]};
     auto* first = r.sorted.data();
@@ -170,6 +269,28 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
     ++r.size;
     if (turned_over) rebuild_sums(i);
   }
+}
+
+double Classifier::creep_torque(int joint, double act, double dq, double& smooth, bool& fresh) const {
+  const double fd = p_.friction_viscous[joint], fs = p_.friction_coulomb[joint], vs = p_.coulomb_smoothing;
+  const double coulomb = vs > 0 ? std::tanh(dq / vs) : (dq > 0) - (dq < 0);
+  const double c = act - (std::isfinite(fd) && std::isfinite(fs) ? fd * dq + fs * coulomb : 0.0);
+  if (fresh) {
+    smooth = c;
+    fresh = false;
+  } else {
+    smooth += std::min(1.0, p_.dt * p_.decimation / p_.locked_creep_smoothing_s) * (c - smooth);
+  }
+  return smooth;
+}
+
+double Classifier::creep_speed(int joint, double c) const {
+  const double vs = p_.coulomb_smoothing, fs = p_.friction_coulomb[joint];
+  if (!(vs > 0) || !(fs > 0)) return 0.0;
+  // Capped at atanh(tanh 3): a torque above f_s moves a free joint off, faster than any creep.
+  constexpr double kCap = 0.99505475368673;  // tanh(3)
+  const double ratio = std::min(std::abs(c) / (fs * (1 + p_.locked_creep_friction_margin)), kCap);
+  return std::copysign(vs * std::atanh(ratio), c);
 }
 
 double Classifier::model_friction(int joint, double dq) const {
@@ -348,6 +469,8 @@ ClassFit Classifier::evaluate(int joint) {
   st.q_min = std::min(q_at_detection_[joint], r.q[r.q_min.slots[r.q_min.head]]);
   st.q_max = std::max(q_at_detection_[joint], r.q[r.q_max.slots[r.q_max.head]]);
   st.max_dq = std::abs(r.dq[r.dq_max.slots[r.dq_max.head]]);
+  st.creep_range = std::max(pre_creep_hi_[joint], r.creep[r.creep_max.slots[r.creep_max.head]]) -
+                   std::min(pre_creep_lo_[joint], r.creep[r.creep_min.slots[r.creep_min.head]]);
   return decide(joint, st);
 }
 
@@ -464,6 +587,12 @@ ClassFit Classifier::evaluate_batch(int joint) {
     st.q_max = std::max(st.q_max, at(r.q, j));
     st.max_dq = std::max(st.max_dq, std::abs(at(r.dq, j)));
   }
+  double creep_max = pre_creep_hi_[joint], creep_min = pre_creep_lo_[joint];
+  for (int j = 0; j < n; ++j) {
+    creep_max = std::max(creep_max, at(r.creep, j));
+    creep_min = std::min(creep_min, at(r.creep, j));
+  }
+  st.creep_range = creep_max - creep_min;
   return decide(joint, st);
 }
 
@@ -550,7 +679,8 @@ ClassFit Classifier::decide(int joint, const Stats& st) const {
   fit.travel = st.q_max - st.q_min;
   // A joint moving at its detection that then stays still has stopped dead: a free-swinging or
   // ramp joint (no actuator torque at first) coasts on its momentum against friction instead.
-  const bool stopped_dead = std::abs(speed_before_stop_[joint]) >= p_.locked_onset_speed[joint];
+  const bool stopped_dead = std::abs(speed_before_stop_[joint]) >= p_.locked_onset_speed[joint] ||
+                            stopped_fast_[joint];
   const double travel_limit = p_.locked_max_travel[joint];
   // (The velocity estimate lags a sudden stop: a joint that stopped dead is judged by its
   // encoder alone.)
@@ -558,6 +688,11 @@ ClassFit Classifier::decide(int joint, const Stats& st) const {
                      fit.travel <= travel_limit &&
                      (stopped_dead || (max_dq <= p_.locked_max_speed &&
                                        tau_std >= p_.locked_min_tau_std));
+  // Held against creep (see the header): a free, ramp or saturated joint taking that torque
+  // would have crept off; the encoder says it did not.
+  fit.creep = st.creep_range;
+  const bool held = p_.locked_creep_travels > 0 && fit.travel <= travel_limit &&
+                    st.creep_range >= p_.locked_creep_travels * travel_limit;
   const double best_bic = std::min({s_free, s_ramp, s_sat});
   const double best_rms = best_bic == s_free ? fit.rms_free
                           : best_bic == s_ramp ? fit.rms_ramp
@@ -589,8 +724,9 @@ ClassFit Classifier::decide(int joint, const Stats& st) const {
   lw[static_cast<int>(FaultClass::kFreeSwinging)] = 0.0;
   lw[static_cast<int>(FaultClass::kRamp)] = l_ramp;
   lw[static_cast<int>(FaultClass::kSaturated)] = l_sat;
-  if (still && stopped_dead) {
-    // Only a lock stops a moving joint dead.
+  if ((still && stopped_dead) || held) {
+    // Only a lock stops a moving joint dead, or holds one still against a torque friction
+    // would yield to.
     lw.fill(kOut);
     lw[static_cast<int>(FaultClass::kLocked)] = 0.0;
   } else if (still && fit.rms_free > fit.tolerance) {

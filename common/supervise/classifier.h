@@ -15,9 +15,10 @@
 //                                                    for saturation_min_fraction of the window
 //   locked         the encoder stays within locked_max_travel from the detection on, and either
 //                  the joint was moving faster than locked_onset_speed before it froze (it
-//                  stopped dead: decided after min_window_s) or, over locked_min_window_s, the
-//                  speed stays under locked_max_speed while tau varies and the joint takes more
-//                  torque than the tolerance
+//                  stopped dead: decided after min_window_s), or over locked_min_window_s it was
+//                  held against creep (below), or, over locked_min_window_s, the speed stays
+//                  under locked_max_speed while tau varies and the joint takes more torque than
+//                  the tolerance
 // The three torque models compete by BIC (penalty bic_penalty per parameter) over an effective
 // sample size that discounts the residuals' autocorrelation. If even the best leaves a residual
 // RMS over the tolerance, max(abs_tolerance, rel_tolerance RMS(tau), noise_floor), for a window
@@ -48,6 +49,32 @@
 // The class decision itself stays on tau - zeta^, so the correction never changes which classes
 // are possible, nor the responses that follow from them. Otherwise, and without the observer
 // running before the detection, c = 0.
+//
+// The stop test: a joint with no actuator torque is slowed by bounded torques (friction, the
+// coupling), so its speed falls continuously: under a deceleration a, from speed v it needs
+// v^2 / (2 a) to stop. A lock stops it within a step. At the detection, the encoder's full-rate
+// history (kFastHistory steps) is walked back to where the joint froze (came within the travel
+// limit of where it is), and a parabola is fitted to the kStopFit steps before: its speed v and
+// deceleration a at the last of them, and the distance d from there to the frozen position. If
+// even the slowest speed and the hardest deceleration the fit allows (3 standard errors) leave
+// v^2 > kStopMargin 2 a (d + 3 se), the joint stopped in less than it was slowing down for: it stopped dead,
+// a lock (decided after min_window_s, as one faster than locked_onset_speed before it froze).
+// A free or ramp joint coasting to rest shows its deceleration in the fit and never passes it;
+// nor does a joint that was at rest already.
+//
+// Held against creep: under the model's smoothed Coulomb friction f_s tanh(q'/v_s), a joint
+// with no actuator torque that takes a torque c (the other links' coupling) below f_s does not
+// stand still: it creeps at q' = v_s atanh(c / f_s), and one that takes more than f_s moves off.
+// A still joint's c is its estimated delivered torque less the model's friction at its
+// velocity estimate, tau - zeta^ - F(q'^), smoothed over locked_creep_smoothing_s. The creep a
+// free twin would have made is integrated over the window (f_s raised by
+// locked_creep_friction_margin, the ratio capped below 1: a lower bound) from where the joint
+// froze, before its detection too (the encoder history, up to kHistory samples); if its range reaches
+// locked_creep_travels travel limits while the encoder stayed within one, the joint is held by
+// something other than friction, and only a lock does that. A ramp or saturated joint that
+// stalls creeps the same way (its c includes its actuator's torque), so the test also tells a
+// lock from them. Where both links rest, c is about 0 and nothing creeps: the test stays silent
+// and the true tie's rule decides (see tie_rank()).
 //
 // Samples are kept every `decimation` steps in a preallocated ring; evaluate() allocates nothing.
 // The fits are incremental: add() keeps the window's running sums (the line, the ray and the
@@ -131,6 +158,16 @@ struct ClassifierParams {
   // start-up transient is not a friction), s.
   double friction_fit_after_s = NAN;
   double friction_min_t_stat = NAN;
+  // Held against creep (see Classifier): the model's Coulomb smoothing speed, rad/s (0: sgn
+  // friction, and the test never fires); the travel limits a free joint's creep must reach; the
+  // torque's smoothing, s; the margin on f_s.
+  double coulomb_smoothing = NAN;
+  double locked_creep_travels = NAN;
+  double locked_creep_smoothing_s = NAN;
+  double locked_creep_friction_margin = NAN;
+  // Per joint, rad: the standard deviation of one encoder reading, its noise and its rounding
+  // (set by the configuration from the sensors; 0 for ideal ones).
+  std::array<double, kMaxJoints> position_noise{NAN, NAN, NAN, NAN, NAN, NAN, NAN};
 };
 
 // The outcome of one evaluation of one joint.
@@ -146,6 +183,8 @@ struct ClassFit {
   // The classes still possible and their probabilities (sum 1 when cls != kNone).
   ClassProbabilities candidates{};
   double n_eff = 0.0, bic_free = 0.0, bic_ramp = 0.0, bic_saturated = 0.0, travel = 0.0;
+  // The range a free joint would have crept over the window, rad (see Classifier).
+  double creep = 0.0;
 };
 
 class Classifier {
@@ -168,6 +207,16 @@ class Classifier {
   // The friction correction's multiple c of joint i (0 until its detection; see above).
   [[nodiscard]] double friction_scale(int joint) const { return friction_scale_[joint]; }
   static constexpr int kHistory = 64;  // decimated samples of every joint's position
+  static constexpr int kFastHistory = 1024;  // steps of every joint's position, at full rate
+  static constexpr int kStopFit = 20;        // steps the stop test's parabola is fitted to
+  static constexpr int kStopMinFrozen = 5;   // steps a joint must have been frozen
+  // The stop test asks for a stop this many times shorter than the deceleration allows: a
+  // fault's onset within the fitted steps (a healthy joint's acceleration, then a free one's
+  // deceleration) makes the fit see a gentler one (a free joint 2 measured at 1.1 times its
+  // distance; locks at 5-16 times).
+  static constexpr double kStopMargin = 3.0;
+  // Whether joint i passed the stop test at its detection (see above).
+  [[nodiscard]] bool stop_test(int joint) const { return stopped_fast_[joint]; }
   // Tests every class on joint i's window. No allocation.
   [[nodiscard]] ClassFit evaluate(int joint);
   // The same from a direct pass over the window per fit (the reference for evaluate()).
@@ -200,10 +249,15 @@ class Classifier {
   };
   struct Ring {
     std::vector<double> t, tau, act, dq, q;
+    std::vector<double> creep;  // the free twin's creep position, rad, cumulative (see above)
     int head = 0, size = 0;
     Sums sums;
     std::vector<SortedSample> sorted;  // the window's samples by |tau|, size entries
     MonoQueue q_max, q_min, dq_max;    // of q, -q and |dq|
+    MonoQueue creep_max, creep_min;
+    double c_smooth = 0, creep_pos = 0;  // the smoothed torque and the twin's position now
+                                         // (from where the joint froze, before its detection)
+    bool c_fresh = true;                 // c_smooth starts at the next sample
   };
   // What evaluate() decides from, by either fit.
   struct Stats {
@@ -214,6 +268,7 @@ class Classifier {
     double best_cost = 0, best_m = 0;
     int over = 0, over_pos = 0, over_neg = 0;
     double q_min = 0, q_max = 0;
+    double creep_range = 0;
   };
   [[nodiscard]] ClassFit decide(int joint, const Stats& st) const;
   // The committed class's parameter on the friction-corrected delivered torque (see above).
@@ -237,10 +292,25 @@ class Classifier {
   std::vector<double> speed_before_stop_;
   std::vector<double> t_detection_;
   std::vector<std::array<double, kHistory>> history_;  // positions, ring
+  // The free twin's creep speed at each history sample (0 where the signature was not active),
+  // and the torque's smoothing before the detection; at the detection, the range the twin crept
+  // over the stretch the joint had already been still (relative to its position then).
+  std::vector<std::array<double, kHistory>> creep_history_;
+  std::vector<std::array<double, kFastHistory>> fast_history_;  // positions, every step
+  int fast_head_ = 0, fast_size_ = 0;
+  std::vector<bool> stopped_fast_;
+  // The stop test (see above) at joint i's detection at position q.
+  [[nodiscard]] bool stopped_faster_than_friction(int joint, double q, int frozen) const;
+  std::vector<double> pre_c_smooth_, pre_creep_lo_, pre_creep_hi_;
+  std::vector<bool> pre_c_fresh_;
+  // The smoothed creep torque c of joint i from its newest sample (see Classifier).
+  double creep_torque(int joint, double act, double dq, double& smooth, bool& fresh) const;
   int history_head_ = 0, history_size_ = 0;
   std::vector<bool> paused_;
   // The friction correction: sums over the samples before the detection, and c.
   [[nodiscard]] double model_friction(int joint, double dq) const;
+  // The twin's creep speed from the smoothed torque c (see Classifier), rad/s.
+  [[nodiscard]] double creep_speed(int joint, double c) const;
   struct PreSums {
     double n = 0, fz = 0, ff = 0, zz = 0;
     double lag_zz = 0, lag_zf = 0, lag_fz = 0, lag_ff = 0;  // x_j y_{j-1}

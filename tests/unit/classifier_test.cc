@@ -145,7 +145,8 @@ TEST(Candidates, ATrueTieGoesToTheMoreCautiousClass) {
   EXPECT_GT(tie_rank(FaultClass::kFreeSwinging), tie_rank(FaultClass::kUnknown));
   EXPECT_GT(tie_rank(FaultClass::kUnknown), tie_rank(FaultClass::kLocked));
   EXPECT_GT(tie_rank(FaultClass::kLocked), tie_rank(FaultClass::kSaturated));
-  // A joint that was at rest when it stopped answering and stays still while it takes torque:
+  // A joint that was at rest when it stopped answering and stays still while it takes torque,
+  // too little for a free joint to creep two travel limits in the window (HeldAgainstCreep):
   // a lock holds it, or friction holds a free-swinging joint or a ramp not yet resolved. The
   // three are exactly as likely, and the ramp (cut the actuator, brake, stop) leads.
   ClassifierParams prm = defaults();
@@ -161,6 +162,7 @@ TEST(Candidates, ATrueTieGoesToTheMoreCautiousClass) {
   }
   const ClassFit f = c.evaluate(0);
   ASSERT_NE(f.cls, FaultClass::kNone);
+  EXPECT_LT(f.creep, prm.locked_creep_travels * prm.locked_max_travel[0]);
   EXPECT_GT(p(f, FaultClass::kLocked), 0.0);
   EXPECT_DOUBLE_EQ(p(f, FaultClass::kLocked), p(f, FaultClass::kFreeSwinging));
   EXPECT_DOUBLE_EQ(p(f, FaultClass::kRamp), p(f, FaultClass::kFreeSwinging));
@@ -190,6 +192,101 @@ TEST(Candidates, AJointThatStopsDeadIsLocked) {
   const ClassFit f = c.evaluate(0);
   EXPECT_EQ(f.cls, FaultClass::kLocked);
   EXPECT_DOUBLE_EQ(p(f, FaultClass::kFreeSwinging), 0.0);
+}
+
+// Held against creep (see Classifier): a joint that stays still while taking a torque that would
+// make a free joint creep under the model's smoothed Coulomb friction is locked; the creep is the
+// one integrated here from the same torque, a second computation. A still joint taking next to
+// no torque gives no such evidence (the true tie's rule decides), and one that moves is not held.
+TEST(HeldAgainstCreep, AStillJointTakingATorqueFrictionWouldYieldToIsLocked) {
+  const ClassifierParams prm = defaults();
+  const int j = 1;  // joint 2: the light one, which a lock on joint 1 drives through the coupling
+  const double fs = prm.friction_coulomb[j], vs = prm.coulomb_smoothing;
+  const double limit = prm.locked_max_travel[j];
+  struct Outcome {
+    ClassFit fit;
+    double creep;  // integrated here
+  };
+  const auto run = [&](double amplitude, double motion) {
+    Classifier c(2, prm);
+    Vec tau(2), z(2), q(2), dq(2);
+    double x = 0, lo = 0, hi = 0;
+    for (int64_t k = 0; k < 3000; ++k) {
+      const double t = k * 1e-3;
+      const double coupling = amplitude * fs * std::sin(2 * M_PI * 0.3 * t);
+      tau.setConstant(5 * std::sin(2 * t));  // the controller's command: a lock ignores it
+      q.setConstant(0.4 + motion * std::sin(t));
+      dq.setConstant(motion * std::cos(t));
+      z = tau;
+      z[j] -= coupling;  // tau - zeta^ = the torque the joint takes
+      if (k == 0) c.on_detection(j, k, q[j], dq[j]);
+      c.add(k, tau, z, q, dq);
+      if (k % prm.decimation == 0 && c.armed(j) && k >= 30) {
+        // The creep speed a free joint would have: v_s atanh(c / (f_s (1 + margin))).
+        x += vs * std::atanh(std::abs(coupling) / (fs * (1 + prm.locked_creep_friction_margin))) *
+             (coupling > 0 ? 1 : -1) * prm.dt * prm.decimation;
+        lo = std::min(lo, x);
+        hi = std::max(hi, x);
+      }
+    }
+    return Outcome{c.evaluate(j), hi - lo};
+  };
+  // Half of f_s, swinging at 0.3 Hz: a free joint 2 would creep about a milliradian each way.
+  const Outcome held = run(0.5, 0.0);
+  EXPECT_NEAR(held.fit.creep, held.creep, 0.1 * held.creep);
+  EXPECT_GE(held.fit.creep, prm.locked_creep_travels * limit);
+  EXPECT_EQ(held.fit.cls, FaultClass::kLocked);
+  EXPECT_DOUBLE_EQ(p(held.fit, FaultClass::kFreeSwinging), 0.0);
+  // A hundredth of f_s: a free joint would not creep a travel limit; friction could hold it.
+  const Outcome faint = run(0.01, 0.0);
+  EXPECT_LT(faint.fit.creep, prm.locked_creep_travels * limit);
+  EXPECT_NE(faint.fit.cls, FaultClass::kLocked);
+  EXPECT_GT(p(faint.fit, FaultClass::kFreeSwinging), 0.0);
+  // The same torque on a joint that moves: nothing holds it.
+  const Outcome moving = run(0.5, 0.05);
+  EXPECT_GT(moving.fit.travel, limit);
+  EXPECT_NE(moving.fit.cls, FaultClass::kLocked);
+}
+
+// The stop test (see Classifier) on joint 2's encoder (its quantum and noise, seeded): a lock at
+// 0.1 rad/s stops it within a step and is locked at the first evaluation; a free joint slowed at
+// 6 rad/s^2 from 0.14 rad/s (friction and coupling, as measured on a free joint 2 of the sweep)
+// coasts 1.6 mrad to rest and does not pass it, however abruptly it seems to stop.
+TEST(StopTest, ALockAtSpeedIsToldFromACoastToRest) {
+  const ClassifierParams prm = defaults();
+  const int j = 1;
+  const ConfigBuilder b;
+  const double quantum = b.build().plant.sensors.quantum[j];
+  const double noise = b.build().plant.sensors.noise_std[j];
+  const auto run = [&](auto position) {
+    Classifier c(2, prm);
+    std::mt19937 rng(11);
+    std::normal_distribution<double> n(0, noise);
+    Vec tau(2), z(2), q(2), dq(2);
+    dq.setZero();
+    for (int64_t k = 0; k < 700; ++k) {
+      tau.setConstant(2.0);
+      z = tau;
+      q.setConstant(std::round((position(k * 1e-3) + n(rng)) / quantum) * quantum);
+      if (k == 600) c.on_detection(j, k, q[j], dq[j]);
+      c.add(k, tau, z, q, dq, k >= 600);
+    }
+    return std::pair{c.stop_test(j), c.evaluate(j)};
+  };
+  // Moving at 0.1 rad/s, locked at 0.5 s; detected 100 ms later.
+  const auto [lock_stop, lock_fit] = run([](double t) { return 0.3 + 0.1 * std::min(t, 0.5); });
+  EXPECT_TRUE(lock_stop);
+  EXPECT_EQ(lock_fit.cls, FaultClass::kLocked);
+  // From 0.14 rad/s at 0.5 s, slowed at 6 rad/s^2 to rest 23 ms later.
+  const auto coast = [](double t) {
+    const double v0 = 0.14, a = 6.0, t0 = 0.5, ts = t0 + v0 / a;
+    if (t < t0) return 0.3 + v0 * (t - t0);
+    const double u = std::min(t, ts) - t0;
+    return 0.3 + v0 * u - 0.5 * a * u * u;
+  };
+  const auto [coast_stop, coast_fit] = run(coast);
+  EXPECT_FALSE(coast_stop);
+  EXPECT_NE(coast_fit.cls, FaultClass::kLocked);
 }
 
 // The incremental fit (running sums, samples kept sorted) against the direct one, evaluate_batch():
@@ -251,7 +348,8 @@ TEST(Incremental, EqualsTheBatchFitToRounding) {
                                 {a.bic_free, b.bic_free, "bic_free"},
                                 {a.bic_ramp, b.bic_ramp, "bic_ramp"},
                                 {a.bic_saturated, b.bic_saturated, "bic_saturated"},
-                                {a.travel, b.travel, "travel"}}) {
+                                {a.travel, b.travel, "travel"},
+                                {a.creep, b.creep, "creep"}}) {
         EXPECT_TRUE(close(x, y)) << "step " << k << " " << what << ": " << x << " vs " << y;
       }
     }
