@@ -198,7 +198,8 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
     double v = 0.0;
     if (signature_active && start_k_[i] < 0) {
       bool fresh = pre_c_fresh_[i];
-      v = creep_speed(i, creep_torque(i, tau[i] - zeta_tau[i], dq[i], pre_c_smooth_[i], fresh));
+      const double ct = creep_torque(i, tau[i] - zeta_tau[i], dq[i], pre_c_smooth_[i], fresh);
+      v = std::abs(dq[i]) > p_.locked_max_speed ? 0.0 : creep_speed(i, ct);
       pre_c_fresh_[i] = fresh;
     }
     creep_history_[i][history_head_] = v;
@@ -254,8 +255,9 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
     mono_push(r.dq_max, slot, [&](int s) { return std::abs(r.dq[s]); });
     // The free twin's creep (see the header): the torque the joint takes less the model's
     // friction at its velocity estimate, smoothed, mapped to the creep speed and integrated.
-    r.creep_pos += creep_speed(i, creep_torque(i, r.act[slot], dq[i], r.c_smooth, r.c_fresh)) *
-                   p_.dt * p_.decimation;
+    // (Only while the joint is as good as still: a moving one's torque is its own deceleration.)
+    const double ct = creep_torque(i, r.act[slot], dq[i], r.c_smooth, r.c_fresh);
+    r.creep_pos += (std::abs(dq[i]) > p_.locked_max_speed ? 0.0 : creep_speed(i, ct)) * p_.dt * p_.decimation;
     r.creep[slot] = r.creep_pos;
     mono_push(r.creep_max, slot, [&](int s) { return r.creep[s]; });
     mono_push(r.creep_min, slot, [&](int s) { return -r.creep[s]; });

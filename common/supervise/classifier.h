@@ -66,7 +66,9 @@
 // with no actuator torque that takes a torque c (the other links' coupling) below f_s does not
 // stand still: it creeps at q' = v_s atanh(c / f_s), and one that takes more than f_s moves off.
 // A still joint's c is its estimated delivered torque less the model's friction at its
-// velocity estimate, tau - zeta^ - F(q'^), smoothed over locked_creep_smoothing_s. The creep a
+// velocity estimate, tau - zeta^ - F(q'^), smoothed over locked_creep_smoothing_s; samples whose
+// velocity estimate is over locked_max_speed add no creep (a coasting joint's c is its own
+// deceleration). The creep a
 // free twin would have made is integrated over the window (f_s raised by
 // locked_creep_friction_margin, the ratio capped below 1: a lower bound) from where the joint
 // froze, before its detection too (the encoder history, up to kHistory samples); if its range reaches
@@ -214,7 +216,7 @@ class Classifier {
   // fault's onset within the fitted steps (a healthy joint's acceleration, then a free one's
   // deceleration) makes the fit see a gentler one (a free joint 2 measured at 1.1 times its
   // distance; locks at 5-16 times).
-  static constexpr double kStopMargin = 3.0;
+  static constexpr double kStopMargin = 2.0;
   // Whether joint i passed the stop test at its detection (see above).
   [[nodiscard]] bool stop_test(int joint) const { return stopped_fast_[joint]; }
   // Tests every class on joint i's window. No allocation.
