@@ -273,10 +273,14 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
   }
 }
 
-double Classifier::creep_torque(int joint, double act, double dq, double& smooth, bool& fresh) const {
+double Classifier::smoothed_friction(int joint, double dq) const {
   const double fd = p_.friction_viscous[joint], fs = p_.friction_coulomb[joint], vs = p_.coulomb_smoothing;
-  const double coulomb = vs > 0 ? std::tanh(dq / vs) : (dq > 0) - (dq < 0);
-  const double c = act - (std::isfinite(fd) && std::isfinite(fs) ? fd * dq + fs * coulomb : 0.0);
+  if (!std::isfinite(fd) || !std::isfinite(fs)) return 0.0;
+  return fd * dq + fs * (vs > 0 ? std::tanh(dq / vs) : (dq > 0) - (dq < 0));
+}
+
+double Classifier::creep_torque(int joint, double act, double dq, double& smooth, bool& fresh) const {
+  const double c = act - smoothed_friction(joint, dq);
   if (fresh) {
     smooth = c;
     fresh = false;
@@ -665,12 +669,12 @@ ClassFit Classifier::decide(int joint, const Stats& st) const {
   const double s_line = line_ok ? bic(fit.rms_ramp, 2) : INFINITY;
   const double s_ray = ray_ok ? bic(rms_ray, 1) : INFINITY;
   const double s_ramp = std::min(s_line, s_ray);
-  if (s_ray < s_line) {
+  // The parameters are the winner's (the ray's slope is known better: a ramp seen from its
+  // start keeps the ray unless the free line is clearly likelier).
+  if (s_ray <= s_line) {
     fit.rms_ramp = rms_ray;
-    if (!line_ok) {
-      fit.slope = g_ray;
-      fit.ramp_start = t_detection_[joint];
-    }
+    fit.slope = g_ray;
+    fit.ramp_start = t_detection_[joint];
   }
   const double s_sat = sat_ok ? bic(fit.rms_saturated, 1) : INFINITY;
   fit.bic_free = s_free;
@@ -772,7 +776,9 @@ void Classifier::refine(int joint, ClassFit& fit) const {
   const Ring& r = ring_[joint];
   const int n = r.size;
   auto at = [&](const std::vector<double>& v, int j) { return v[(r.head + j) % capacity_]; };
-  auto act = [&](int j) { return at(r.act, j) + c * model_friction(joint, at(r.dq, j)); };
+  // The observer's own friction model (smoothed Coulomb): what the plant's extra friction adds
+  // to, also on a creeping joint (the dead-banded model_friction holds a still joint's at 0).
+  auto act = [&](int j) { return at(r.act, j) + c * smoothed_friction(joint, at(r.dq, j)); };
   if (fit.cls == FaultClass::kRamp) {
     // The same model as the decision's: the ray from the detection, or the free line.
     const double td = t_detection_[joint];
@@ -784,7 +790,7 @@ void Classifier::refine(int joint, ClassFit& fit) const {
     }
     const double den = ray ? suu : suu - su * su / n;
     if (den > 0) fit.slope = ray ? sua / den : (sua - su * sa / n) / den;
-    return;
+      return;
   }
   // The clamp level again, over the samples above it: two passes from the decision's level.
   double m = fit.tau_max;

@@ -311,6 +311,8 @@ class Classifier {
   std::vector<bool> paused_;
   // The friction correction: sums over the samples before the detection, and c.
   [[nodiscard]] double model_friction(int joint, double dq) const;
+  // The model's friction as the observer has it: f_d q' + f_s tanh(q' / coulomb_smoothing).
+  [[nodiscard]] double smoothed_friction(int joint, double dq) const;
   // The twin's creep speed from the smoothed torque c (see Classifier), rad/s.
   [[nodiscard]] double creep_speed(int joint, double c) const;
   struct PreSums {
