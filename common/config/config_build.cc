@@ -326,6 +326,14 @@ void check_across_fields(Checker& k, const Config& c, int n) {
            "the run would allocate " + str(bytes / 1e6) + " MB for the classifier's window; " +
                "expected at most " + str(run_memory_limit() / 1e6) + " MB");
   }
+  if (su.release_probe_fs() > 0) {
+    k.require(su.release_probe_min_fs() < su.release_probe_fs(), "supervisor.release_probe_min_fs",
+              "expected below release_probe_fs (" + str(su.release_probe_fs()) +
+                  ": the weakest clamp the probe reveals), got " + str(su.release_probe_min_fs()));
+    k.require(su.release_probe_fs() > 1, "supervisor.release_probe_fs",
+              "expected above 1 (a healthy actuator's probe must overcome the joint's friction), "
+              "got " + str(su.release_probe_fs()));
+  }
   k.require(c.dds().service_timeout_ms() >= c.dds().heartbeat_period_ms(),
             "dds.service_timeout_ms",
             "expected at least dds.heartbeat_period_ms (" + str(c.dds().heartbeat_period_ms()) +
@@ -542,6 +550,8 @@ SystemParams ConfigBuilder::build() const {
   sp.release_watch = su.release_watch();
   sp.release_after_s = su.release_after_s();
   sp.rest_speed = su.rest_speed();
+  sp.release_probe_fs = su.release_probe_fs();
+  sp.release_probe_min_fs = su.release_probe_min_fs();
   sp.stop_time_s = co.stop_time_s();
   sp.coulomb_smoothing = s.model_coulomb_smoothing;
   sp.ramp_min_slope = cl.ramp_min_slope();
@@ -663,6 +673,8 @@ std::string unset_params(const SystemParams& p) {
   number("supervisor.candidate_min_probability", su.candidate_min_probability);
   number("supervisor.release_after_s", su.release_after_s);
   number("supervisor.rest_speed", su.rest_speed);
+  number("supervisor.release_probe_fs", su.release_probe_fs);
+  number("supervisor.release_probe_min_fs", su.release_probe_min_fs);
   first_n("supervisor.watch_travel", su.watch_travel);
   number("supervisor.stop_time_s", su.stop_time_s);
   number("supervisor.coulomb_smoothing", su.coulomb_smoothing);

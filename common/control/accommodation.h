@@ -15,7 +15,8 @@ enum class JointAction : uint8_t {
   kTrack,   // follow the trajectory
   kCut,     // command no torque (a locked joint: go on with the others)
   kBrake,   // command no torque, engage the brake
-  kCutBrake // power the actuator off and engage the brake (a runaway actuator)
+  kCutBrake, // power the actuator off and engage the brake (a runaway actuator)
+  kProbe    // command probe_torque, brake off (the supervisor's active test of a held joint)
 };
 
 [[nodiscard]] std::string_view joint_action_name(JointAction a);
@@ -25,6 +26,8 @@ enum class JointAction : uint8_t {
 struct AccommodationCommand {
   int64_t apply_step = 0;
   std::array<JointAction, kMaxJoints> joint{};  // all kTrack
+  // The torque a kProbe joint is commanded, N*m (0 for every other joint).
+  std::array<double, kMaxJoints> probe_torque{};
   // Target trajectory time scale in (0, 1]; a derate lowers it.
   double time_scale = 1.0;
   // Bring every tracking joint to rest and hold it there.

@@ -12,6 +12,7 @@ std::string_view joint_action_name(JointAction a) {
     case JointAction::kCut: return "cut";
     case JointAction::kBrake: return "brake";
     case JointAction::kCutBrake: return "cut_brake";
+    case JointAction::kProbe: return "probe";
   }
   return "?";
 }
@@ -61,6 +62,10 @@ const TorqueCommand& Controller::step(const JointSample& s) {
     const JointAction a = acc_.joint[i];
     out_.brake[i] = a == JointAction::kBrake || a == JointAction::kCutBrake;
     out_.power_off[i] = a == JointAction::kCutBrake;
+    if (a == JointAction::kProbe) {
+      out_.tau[i] = std::clamp(acc_.probe_torque[i], -p_.torque_limit[i], p_.torque_limit[i]);
+      continue;
+    }
     if (a != JointAction::kTrack) {
       out_.tau[i] = 0.0;
       continue;

@@ -35,12 +35,13 @@ msg::JointAction to_wire(JointAction v) {
     case JointAction::kCut: return msg::CUT;
     case JointAction::kBrake: return msg::BRAKE;
     case JointAction::kCutBrake: return msg::CUT_BRAKE;
+    case JointAction::kProbe: return msg::PROBE;
   }
   throw std::logic_error("not a JointAction: " + std::to_string(static_cast<int>(v)));
 }
 // A JointAction sent as a number (TorqueCommand.actions, AccommodationCommand.joint).
 static bool action_from_number(uint32_t v, JointAction& out) {
-  for (msg::JointAction w : {msg::TRACK, msg::CUT, msg::BRAKE, msg::CUT_BRAKE}) {
+  for (msg::JointAction w : {msg::TRACK, msg::CUT, msg::BRAKE, msg::CUT_BRAKE, msg::PROBE}) {
     if (v == static_cast<uint32_t>(w)) return from_wire(w, out);
   }
   return false;
@@ -51,6 +52,7 @@ bool from_wire(msg::JointAction v, JointAction& out) {
     case msg::CUT: out = JointAction::kCut; return true;
     case msg::BRAKE: out = JointAction::kBrake; return true;
     case msg::CUT_BRAKE: out = JointAction::kCutBrake; return true;
+    case msg::PROBE: out = JointAction::kProbe; return true;
   }
   return false;
 }
@@ -126,6 +128,7 @@ msg::ResponseAction to_wire(Action v) {
     case Action::kControlledStop: return msg::CONTROLLED_STOP;
     case Action::kSafeStop: return msg::SAFE_STOP;
     case Action::kReleaseWatch: return msg::RELEASE_WATCH;
+    case Action::kReleaseProbe: return msg::RELEASE_PROBE;
   }
   throw std::logic_error("not a Action: " + std::to_string(static_cast<int>(v)));
 }
@@ -139,6 +142,7 @@ bool from_wire(msg::ResponseAction v, Action& out) {
     case msg::CONTROLLED_STOP: out = Action::kControlledStop; return true;
     case msg::SAFE_STOP: out = Action::kSafeStop; return true;
     case msg::RELEASE_WATCH: out = Action::kReleaseWatch; return true;
+    case msg::RELEASE_PROBE: out = Action::kReleaseProbe; return true;
   }
   return false;
 }
@@ -598,6 +602,7 @@ void to_msg(const AccommodationEvent& e, int n, msg::AccommodationCommand& m) {
   m.apply_step(e.cmd.apply_step);
   m.joint().resize(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) m.joint()[i] = static_cast<uint32_t>(to_wire(e.cmd.joint[i]));
+  m.probe_torque().assign(e.cmd.probe_torque.begin(), e.cmd.probe_torque.begin() + n);
   m.time_scale(e.cmd.time_scale);
   m.stop(e.cmd.stop);
   m.reason(fit(e.reason, kMaxReason));
@@ -620,11 +625,18 @@ std::string from_msg(const msg::AccommodationCommand& m, const WireBounds& b, Ac
                           latency(m.decided_step(), m.apply_step(), "apply_step"),
                           text(view(m.reason()), kMaxReason, "reason"));
   if (!why.empty()) return why;
+  Vec probe;
+  if (why = get(m.probe_torque(), n, "probe_torque", probe); !why.empty()) return why;
   e.cmd = AccommodationCommand{};
   for (int i = 0; i < n; ++i) {
     if (!action_from_number(m.joint()[i], e.cmd.joint[i])) {
       return unknown(("joint[" + std::to_string(i + 1) + "]").c_str(), m.joint()[i]);
     }
+    if (probe[i] != 0.0 && e.cmd.joint[i] != JointAction::kProbe) {
+      return "probe_torque[" + std::to_string(i + 1) + "] " + std::to_string(probe[i]) +
+             " for a joint that is not probed";
+    }
+    e.cmd.probe_torque[i] = probe[i];
   }
   e.seq = m.seq();
   e.decided_step = m.decided_step();

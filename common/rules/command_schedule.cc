@@ -4,7 +4,10 @@ namespace rfdi {
 
 AccommodationCommand make_safe_stop(const AccommodationCommand& in_force, int n, int64_t apply_step) {
   AccommodationCommand c = in_force;
-  for (int i = 0; i < n; ++i) c.joint[i] = JointAction::kBrake;
+  for (int i = 0; i < n; ++i) {
+    c.joint[i] = JointAction::kBrake;
+    c.probe_torque[i] = 0.0;
+  }
   c.stop = true;
   c.apply_step = apply_step;
   return c;

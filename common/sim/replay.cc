@@ -9,7 +9,7 @@ namespace rfdi {
 bool same_command(const AccommodationCommand& a, const AccommodationCommand& b, int n) {
   if (a.apply_step != b.apply_step || a.stop != b.stop || a.time_scale != b.time_scale) return false;
   for (int i = 0; i < n; ++i) {
-    if (a.joint[i] != b.joint[i]) return false;
+    if (a.joint[i] != b.joint[i] || a.probe_torque[i] != b.probe_torque[i]) return false;
   }
   return true;
 }

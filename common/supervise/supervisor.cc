@@ -17,6 +17,7 @@ std::string_view action_name(Action a) {
     case Action::kControlledStop: return "controlled_stop";
     case Action::kSafeStop: return "safe_stop";
     case Action::kReleaseWatch: return "release_watch";
+    case Action::kReleaseProbe: return "release_probe";
   }
   return "?";
 }
@@ -54,9 +55,10 @@ Supervisor::Supervisor(const RobotModel& model, SupervisorParams params)
       first_eval_k_(n_, -1),
       provisional_taken_(n_, false),
       candidate_set_(n_, 0),
-      released_(n_, false),
+      phase_(n_, WatchPhase::kOff),
       q_released_(n_, 0.0),
-      still_until_k_(n_, -1),
+      until_k_(n_, -1),
+      probe_torque_(n_, 0.0),
       last_fit_(n_) {
   for (int i = 0; i < n_; ++i) current_[i].joint = i;
   diagnoses_.reserve(64);
@@ -124,8 +126,13 @@ void Supervisor::respond(int joint, FaultClass cls, const ClassFit& fit, const J
       next.stop = true;
       break;
     case Action::kDerate: {
-      const double scale = derate_scale(joint, fit.tau_max);
-      if (scale < p_.min_time_scale) {
+      const double scale = fit.tau_max > 0 ? derate_scale(joint, fit.tau_max) : -1.0;
+      if (fit.tau_max <= 0) {
+        // Found by the release probe, its clamp not measured: no derate can be sized.
+        action = Action::kControlledStop;
+        next.stop = true;
+        why = "; no derate can be sized without tau_max";
+      } else if (scale < p_.min_time_scale) {
         action = Action::kControlledStop;
         next.stop = true;
         why = format("; no time scale >= %.2f keeps joint %d under tau_max %.3f N*m",
@@ -140,10 +147,12 @@ void Supervisor::respond(int joint, FaultClass cls, const ClassFit& fit, const J
     case Action::kControlledStop: next.stop = true; break;
     case Action::kSafeStop: next = make_safe_stop(next, n_, next.apply_step); break;
     case Action::kNone:
-    case Action::kReleaseWatch: break;
+    case Action::kReleaseWatch:
+    case Action::kReleaseProbe: break;
   }
   const bool apply = p_.apply_responses && action != Action::kNone;
-  released_[joint] = false;
+  phase_[joint] = WatchPhase::kOff;
+  probe_torque_[joint] = 0.0;
   const bool whole_arm = action == Action::kControlledStop || action == Action::kSafeStop;
   record_response(whole_arm ? -1 : joint, action, s.k, s.t, apply, next, false);
   if (apply) {
@@ -151,8 +160,13 @@ void Supervisor::respond(int joint, FaultClass cls, const ClassFit& fit, const J
     frozen_[joint] = true;
   }
   std::string params;
-  if (cls == FaultClass::kRamp) params = format(", slope %.4f N*m/s", fit.slope);
-  if (cls == FaultClass::kSaturated) params = format(", tau_max %.3f N*m", fit.tau_max);
+  // (0: not measured -- found by the release tests while the joint was held.)
+  if (cls == FaultClass::kRamp) {
+    params = fit.slope != 0 ? format(", slope %.4f N*m/s", fit.slope) : ", slope not measured";
+  }
+  if (cls == FaultClass::kSaturated) {
+    params = fit.tau_max > 0 ? format(", tau_max %.3f N*m", fit.tau_max) : ", tau_max not measured";
+  }
   raise(rule.severity, joint, cls, s.k, s.t,
         format("joint %d: %s (confidence %.2f%s): %s %s%s", joint + 1,
                std::string(fault_class_name(cls)).c_str(), fit.confidence, params.c_str(),
@@ -204,6 +218,9 @@ std::string Supervisor::what_is_lost(const std::string& service) {
 
 void Supervisor::issue(const AccommodationCommand& next, int64_t k) {
   cmd_ = next;
+  for (int j = 0; j < n_; ++j) {
+    if (cmd_.joint[j] != JointAction::kProbe) cmd_.probe_torque[j] = 0.0;
+  }
   cmd_.apply_step = k + p_.latency_steps;
   out_.command = cmd_;
   if (cmd_.stop && stop_from_ < 0) stop_from_ = cmd_.apply_step;
@@ -341,28 +358,119 @@ int64_t Supervisor::creep_step(int joint, int64_t from_k) const {
   return static_cast<int64_t>(std::llround(t / p_.dt)) + std::llround(0.5 / p_.dt);
 }
 
-// A released, undetermined joint: braked again, and the ramp committed, the moment it moves;
-// free-swinging committed once it has stayed still longer than a ramp would allow.
+// The active tests of a braked, undetermined joint once the arm is at rest (see the header):
+//   probe    commanded the probe torque. Moved the way it was pushed: braked (confirm_wait);
+//            the other way: a ramp (its actuator pushes on its own); still for probe_steps:
+//            released at zero command (zero).
+//   confirm_wait, confirm   braked for release_after_s, then released at zero command: moved, a
+//            ramp that had pushed the probe's way; still for probe_steps, saturated (its actuator
+//            delivered the probe's torque and delivers nothing at zero command).
+//   zero     released at zero command: moved, a ramp; still for as long as the slowest ramp of
+//            interest would allow (creep_step), free-swinging.
 void Supervisor::watch(int joint, const JointSample& s) {
-  if (std::abs(s.q[joint] - q_released_[joint]) <= p_.watch_travel[joint]) {
-    if (s.k < still_until_k_[joint]) return;
-    released_[joint] = false;
-    ClassFit fit = last_fit_[joint];
-    fit.candidates.fill(0.0);
-    fit.candidates[static_cast<int>(FaultClass::kFreeSwinging)] = 1.0;
-    fit.confidence = 1.0;
-    fit.slope = fit.ramp_start = fit.tau_max = 0.0;
-    commit(joint, FaultClass::kFreeSwinging, fit, s, true);
+  const WatchPhase phase = phase_[joint];
+  if (phase == WatchPhase::kConfirmWait) {
+    if (s.k >= until_k_[joint]) release(joint, s, WatchPhase::kConfirm);
     return;
   }
-  released_[joint] = false;
+  const double moved = s.q[joint] - q_released_[joint];
+  const bool still = std::abs(moved) <= p_.watch_travel[joint];
+  if (still && s.k < until_k_[joint]) return;
   ClassFit fit = last_fit_[joint];
   fit.candidates.fill(0.0);
-  fit.candidates[static_cast<int>(FaultClass::kRamp)] = 1.0;
   fit.confidence = 1.0;
-  // Its slope is not measured while it is held (the window is paused): 0, "not measured".
-  fit.slope = fit.ramp_start = 0.0;
-  commit(joint, FaultClass::kRamp, fit, s, true);
+  // Slope and clamp are not measured while the joint is held (the window is paused): 0.
+  fit.slope = fit.ramp_start = fit.tau_max = 0.0;
+  FaultClass cls = FaultClass::kRamp;
+  if (phase == WatchPhase::kProbe) {
+    if (still) {
+      release(joint, s, WatchPhase::kZero);
+      return;
+    }
+    if (moved * probe_torque_[joint] > 0) {
+      AccommodationCommand next = cmd_;
+      next.joint[joint] = JointAction::kBrake;
+      record_response(joint, Action::kBrakeHold, s.k, s.t, true, next, true);
+      issue(next, s.k);
+      phase_[joint] = WatchPhase::kConfirmWait;
+      probe_torque_[joint] = 0.0;
+      until_k_[joint] = s.k + std::llround(p_.release_after_s / p_.dt);
+      raise(Severity::kInfo, joint, FaultClass::kUndetermined, s.k, s.t,
+            format("joint %d: moved under the probe; braked, released at zero command in %.1f s "
+                   "(a ramp moves on, a saturation does not)",
+                   joint + 1, p_.release_after_s),
+            Action::kBrakeHold, true);
+      alerts_.back().response_index = static_cast<int>(responses_.size()) - 1;
+      return;
+    }
+  } else if (still) {
+    cls = phase == WatchPhase::kConfirm ? FaultClass::kSaturated : FaultClass::kFreeSwinging;
+    if (cls == FaultClass::kSaturated) {
+      // Braked again first (the saturated class's response leaves the joints as they are).
+      AccommodationCommand next = cmd_;
+      next.joint[joint] = JointAction::kBrake;
+      record_response(joint, Action::kBrakeHold, s.k, s.t, true, next, true);
+      issue(next, s.k);
+    }
+  }
+  phase_[joint] = WatchPhase::kOff;
+  probe_torque_[joint] = 0.0;
+  fit.candidates[static_cast<int>(cls)] = 1.0;
+  commit(joint, cls, fit, s, true);
+}
+
+// How long a probe (and its confirmation) lasts: the time an actuator clamped at
+// release_probe_min_fs f_s would need to move the joint watch_travel under the model's
+// friction, plus 0.5 s.
+int64_t Supervisor::probe_steps(int joint, const JointSample& s) const {
+  const double fs = model_.coulomb()[joint], vs = p_.coulomb_smoothing;
+  double t = 0;
+  if (vs > 0) {
+    t = p_.watch_travel[joint] / (vs * std::atanh(std::min(p_.release_probe_min_fs, 0.999)));
+  } else {
+    // With sgn friction a clamp under f_s cannot move the joint: the probe reveals those over
+    // it, from midway between f_s and the probe's torque.
+    const double r = std::max(p_.release_probe_min_fs, 0.5 * (1 + p_.release_probe_fs));
+    Mat M;
+    model_.mass_matrix(s.q, M);
+    t = std::sqrt(2 * p_.watch_travel[joint] * M(joint, joint) / ((r - 1) * fs));
+  }
+  return static_cast<int64_t>(std::llround((t + 0.5) / p_.dt));
+}
+
+// Releases joint i into `phase`: at the probe torque (towards q = 0), or at zero command.
+void Supervisor::release(int joint, const JointSample& s, WatchPhase phase) {
+  AccommodationCommand next = cmd_;
+  double tau = 0.0;
+  if (phase == WatchPhase::kProbe) {
+    tau = std::copysign(p_.release_probe_fs * model_.coulomb()[joint], s.q[joint] > 0 ? -1.0 : 1.0);
+    next.joint[joint] = JointAction::kProbe;
+    next.probe_torque[joint] = tau;
+  } else {
+    next.joint[joint] = JointAction::kCut;
+  }
+  const Action action = phase == WatchPhase::kProbe ? Action::kReleaseProbe : Action::kReleaseWatch;
+  const Response& r = record_response(joint, action, s.k, s.t, true, next, true);
+  issue(next, s.k);
+  phase_[joint] = phase;
+  probe_torque_[joint] = tau;
+  q_released_[joint] = s.q[joint];
+  until_k_[joint] = r.apply_step + (phase == WatchPhase::kZero ? creep_step(joint, r.apply_step)
+                                                                 - r.apply_step
+                                                               : probe_steps(joint, s));
+  std::string text;
+  if (phase == WatchPhase::kProbe) {
+    text = format("joint %d: arm at rest; brake released, probed with %.3f N*m, braked again if "
+                  "it moves", joint + 1, tau);
+  } else if (phase == WatchPhase::kConfirm) {
+    text = format("joint %d: released at zero command after the probe, braked again if it moves",
+                  joint + 1);
+  } else {
+    text = format("joint %d: %s; brake released at zero command, braked again if it moves",
+                  joint + 1, p_.release_probe_fs > 0 ? "still under the probe" : "arm at rest");
+  }
+  raise(Severity::kInfo, joint, FaultClass::kUndetermined, s.k, s.t, std::move(text), action, true);
+  alerts_.back().response_index = static_cast<int>(responses_.size()) - 1;
 }
 
 const SupervisorStep& Supervisor::step(const JointSample& s, const DetectorResult& det,
@@ -387,7 +495,7 @@ const SupervisorStep& Supervisor::step(const JointSample& s, const DetectorResul
     rest_since_ = rest ? (rest_since_ < 0 ? s.k : rest_since_) : -1;
   }
   for (int i = 0; i < n_; ++i) {
-    if (released_[i]) {
+    if (phase_[i] != WatchPhase::kOff) {
       watch(i, s);
       continue;
     }
@@ -396,18 +504,7 @@ const SupervisorStep& Supervisor::step(const JointSample& s, const DetectorResul
         s.k < rest_since_ + std::llround(p_.release_after_s / p_.dt)) {
       continue;
     }
-    AccommodationCommand next = cmd_;
-    next.joint[i] = JointAction::kCut;
-    const Response& r = record_response(i, Action::kReleaseWatch, s.k, s.t, true, next, true);
-    issue(next, s.k);
-    released_[i] = true;
-    q_released_[i] = s.q[i];
-    still_until_k_[i] = creep_step(i, r.apply_step);
-    raise(Severity::kInfo, i, FaultClass::kUndetermined, s.k, s.t,
-          format("joint %d: arm at rest; brake released at zero command, braked again if it "
-                 "moves", i + 1),
-          Action::kReleaseWatch, true);
-    alerts_.back().response_index = static_cast<int>(responses_.size()) - 1;
+    release(i, s, p_.release_probe_fs > 0 ? WatchPhase::kProbe : WatchPhase::kZero);
   }
 
   for (int i = 0; i < n_; ++i) {

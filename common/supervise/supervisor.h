@@ -12,12 +12,17 @@
 // controlled stop) if free-swinging, ramp or unknown is possible, nothing while only locked or
 // saturated are (neither needs the arm stopped, and both stay observable while it moves). Once
 // the class is committed, the class's own response from the table. A braked joint's signature
-// shows the brake, not the actuator, so the classifier ignores it while braked; with
-// release_watch an applied, braked, undetermined joint is released at zero command once the arm
-// is at rest and braked again if it moves: the ramp (its actuator pushes) is then committed; a
-// joint that stays still longer than the slowest ramp of interest would take to move it is
-// committed free-swinging (see SupervisorParams::coulomb_smoothing). A released joint at rest
-// shows no torque (friction takes it), so the classifier does not take its samples.
+// shows the brake, not the actuator, so the classifier ignores it while braked. With
+// release_watch, an applied, braked, undetermined joint is tested once the arm is at rest, and
+// braked again whenever it moves. First (with a release probe) it is commanded a torque a little
+// over its friction: an actuator that delivers what it is asked, up to a clamp, moves it the way
+// it was pushed, and a joint that then stays still at zero command is committed saturated (at
+// zero command alone a saturated joint is as still as a free-swinging one); one that moves on at
+// zero command, or moved against the push, is a ramp (its actuator pushes on its own). A joint
+// still under the probe is released at zero command: it moves, a ramp; it stays still longer than
+// the slowest ramp of interest would take to move it (see SupervisorParams::coulomb_smoothing),
+// free-swinging (which a lock, still too, ties with: see the README's true ties). A released joint
+// at rest shows no torque (friction takes it), so the classifier does not take its samples.
 //
 // With apply_responses the responses become AccommodationCommands that take effect at the
 // declared step k + L (L = latency_steps), which is what lets sim and lockstep agree bit for bit;
@@ -45,8 +50,10 @@ namespace rfdi {
 // kSafeStop is the response to a lost service: every joint braked, power on.
 // kReleaseWatch: a joint braked before its class was known is released at zero command, power
 // on, while the rest of the arm is held at rest, and braked again the moment it moves.
+// kReleaseProbe: such a joint, still at zero command, is commanded a probe torque (JointAction
+// kProbe), and braked again the moment it moves.
 enum class Action : uint8_t { kNone, kBrakeHold, kCutBrakeStop, kDerate, kContinueHealthy,
-                              kControlledStop, kSafeStop, kReleaseWatch };
+                              kControlledStop, kSafeStop, kReleaseWatch, kReleaseProbe };
 enum class Severity : uint8_t { kInfo, kWarning, kCritical };
 [[nodiscard]] std::string_view action_name(Action a);
 [[nodiscard]] std::string_view severity_name(Severity s);
@@ -88,6 +95,18 @@ struct SupervisorParams {
   // joint has stayed still longer than such a ramp would need to travel watch_travel.
   double coulomb_smoothing = NAN;
   double ramp_min_slope = NAN;
+  // The release probe (with release_watch): the braked joint is first commanded
+  // release_probe_fs x f_s (the model's), towards q = 0, and braked again when it travels
+  // watch_travel: the way it was pushed, it is braked for release_after_s and released at zero
+  // command (moves: ramp; still: saturated); the other way, ramp. Still for as long as an
+  // actuator clamped at release_probe_min_fs x f_s would need to move it watch_travel under the
+  // model's friction (creeping at v_s atanh(release_probe_min_fs); with sgn friction, where a
+  // clamp under f_s cannot move it, accelerating at (r - 1) f_s / M_ii, r the larger of
+  // release_probe_min_fs and midway between 1 and release_probe_fs), plus 0.5 s: the
+  // zero-command watch.
+  // release_probe_fs 0: no probe, the zero-command watch at once.
+  double release_probe_fs = NAN;
+  double release_probe_min_fs = NAN;
   ClassifierParams classifier;
   // Indexed by FaultClass.
   std::array<ResponseRule, kFaultClassCount> rules{};
@@ -204,9 +223,14 @@ class Supervisor {
   std::vector<int64_t> first_eval_k_;
   std::vector<bool> provisional_taken_;
   std::vector<uint32_t> candidate_set_;  // bit c: class c is a candidate
-  std::vector<bool> released_;
+  // The active tests of a braked, undetermined joint (see watch()).
+  enum class WatchPhase : uint8_t { kOff, kProbe, kConfirmWait, kConfirm, kZero };
+  std::vector<WatchPhase> phase_;
   std::vector<double> q_released_;
-  std::vector<int64_t> still_until_k_;  // released: free-swinging committed at this step if still
+  std::vector<int64_t> until_k_;      // the phase's verdict if the joint is still at this step
+  std::vector<double> probe_torque_;  // probed with this torque, or 0
+  void release(int joint, const JointSample& s, WatchPhase phase);
+  [[nodiscard]] int64_t probe_steps(int joint, const JointSample& s) const;
   [[nodiscard]] int64_t creep_step(int joint, int64_t from_k) const;
   std::vector<ClassFit> last_fit_;
   int64_t stop_from_ = -1;  // step from which a stop is in force, or -1

@@ -326,7 +326,7 @@ RFDI_FIELDS(FaultSignature, k, active, method, zeta_hat, zeta_tau, e)
 RFDI_FIELDS(FaultDiagnosis, index, joint, cls, k, t, confidence, slope, ramp_start, tau_max,
             window_s, tolerance, rms_free, rms_ramp, rms_saturated, t_stat, n_eff, travel,
             candidates, committed)
-RFDI_FIELDS(AccommodationCommand, seq, decided_step, apply_step, joint, time_scale, stop, reason)
+RFDI_FIELDS(AccommodationCommand, seq, decided_step, apply_step, joint, probe_torque, time_scale, stop, reason)
 RFDI_FIELDS(SupervisorStatus, k, diagnoses, alerts, commands)
 RFDI_FIELDS(Alert, id, severity, joint, cls, k, t, text, response, applied, acknowledged,
             acknowledged_by, source, response_index, response_joint, response_apply_step,

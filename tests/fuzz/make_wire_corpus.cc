@@ -114,6 +114,8 @@ void all() {
   a.seq = 2;
   a.decided_step = 1234;
   a.cmd.apply_step = 1236;
+  a.cmd.joint[0] = JointAction::kProbe;
+  a.cmd.probe_torque[0] = 2.25;
   a.cmd.joint[1] = JointAction::kCutBrake;
   a.cmd.time_scale = 0.75;
   a.cmd.stop = true;

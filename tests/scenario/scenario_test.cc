@@ -93,12 +93,13 @@ TEST(SimultaneousFaults, BothJointsClassedCorrectly) {
 }
 
 // Staged: joint 1's saturation is committed at once (the clamp shows) and derated; joint 2's
-// free swing is braked provisionally within 100 ms (free-swinging or ramp), released at zero
-// command once the arm is at rest, and committed free-swinging (braked again) when it has
-// stayed still longer than the slowest ramp would allow.
+// free swing is braked provisionally within 100 ms (free-swinging or ramp), probed once the arm
+// is at rest (its actuator delivers nothing: it stays still), released at zero command, and
+// committed free-swinging (braked again) when it has stayed still longer than the slowest ramp
+// would allow.
 TEST(Accommodation, DerateThenProvisionalBrakeReleaseWatchAndCommit) {
   const Json r = run(load("accommodation"));
-  ASSERT_EQ(r["responses"].size(), 4u) << r["responses"].dump();
+  ASSERT_EQ(r["responses"].size(), 5u) << r["responses"].dump();
   const Json& x = r["responses"];
   EXPECT_EQ(x[0]["action"], "derate");
   EXPECT_FALSE(x[0]["provisional"].get<bool>());
@@ -111,9 +112,10 @@ TEST(Accommodation, DerateThenProvisionalBrakeReleaseWatchAndCommit) {
   }
   ASSERT_GT(detected_2, 0) << r["detections"].dump();
   EXPECT_LE(x[1]["effective_step"].get<double>() * 1e-3 - detected_2, 0.1);
-  EXPECT_EQ(x[2]["action"], "release_watch");
-  EXPECT_EQ(x[3]["action"], "brake_hold");
-  EXPECT_FALSE(x[3]["provisional"].get<bool>());
+  EXPECT_EQ(x[2]["action"], "release_probe");
+  EXPECT_EQ(x[3]["action"], "release_watch");
+  EXPECT_EQ(x[4]["action"], "brake_hold");
+  EXPECT_FALSE(x[4]["provisional"].get<bool>());
   for (const auto& e : x) EXPECT_TRUE(e["applied"].get<bool>());
   Json last_2;
   for (const auto& d : r["diagnoses"]) {
@@ -121,7 +123,7 @@ TEST(Accommodation, DerateThenProvisionalBrakeReleaseWatchAndCommit) {
   }
   EXPECT_EQ(last_2["class"], "free_swinging") << last_2.dump();
   EXPECT_TRUE(last_2["committed"].get<bool>());
-  ASSERT_EQ(r["response_outcomes"].size(), 4u);
+  ASSERT_EQ(r["response_outcomes"].size(), 5u);
   const Json& stop = r["response_outcomes"][1];
   ASSERT_TRUE(stop["time_to_rest_s"].is_number()) << stop.dump();
   EXPECT_LT(stop["time_to_rest_s"].get<double>(), 3.0);
@@ -183,6 +185,83 @@ TEST(Accommodation, AnAppliedRampIsCommittedAsRamp) {
   ASSERT_FALSE(r["responses"].empty());
   EXPECT_EQ(r["responses"].back()["action"], "cut_brake_stop") << r["responses"].dump();
   EXPECT_TRUE(r["responses"].back()["applied"].get<bool>());
+}
+
+// A saturation whose clamp (1.11 N*m) is below joint 1's friction: at the first evaluation free-
+// swinging is still possible, so the joint is braked; at zero command a saturated actuator
+// delivers nothing, as a free-swinging one. The release probe (1.5 f_s, brake off) moves it the
+// way it pushes: braked, released at zero command, still: saturated. Checked against the plant's
+// truth: the actuator delivered the clamp, not the probe, and the joint moved no more than the
+// watch travel plus what the brake lets through.
+TEST(Accommodation, AReleaseProbeFindsASaturationThatZeroCommandHides) {
+  ConfigBuilder b;
+  b.add_file("deploy/scenarios/fault_free.pbtxt");
+  b.set("supervisor.apply_responses=true");
+  b.set("run.duration_s=36.4");
+  b.set("run.seed=715634130");
+  b.add_fault("joint=1,type=saturated,onset=24.381,tau_max=1.10569");
+  const SystemParams p = b.build();
+  Simulation sim(p);
+  int probe_steps = 0;
+  double q_start = NAN, travel = 0, delivered_max = 0, commanded = 0, previous = NAN;
+  sim.run([&](const StepView& v) {
+    // zeta = tau - tau_act over [k-1, k] (PlantTruth), tau the command answered at k - 1: what
+    // the actuator delivered of it.
+    if (probe_steps > 0 && previous != 0.0) {
+      delivered_max = std::max(delivered_max, std::abs(previous - v.truth.zeta[0]));
+    }
+    const bool probing = v.supervisor.command().joint[0] == JointAction::kProbe &&
+                         v.sample.k >= v.supervisor.command().apply_step;
+    previous = probing ? v.command.tau[0] : 0.0;
+    if (!probing) return;
+    if (probe_steps++ == 0) q_start = v.truth.q[0];
+    travel = std::max(travel, std::abs(v.truth.q[0] - q_start));
+    commanded = v.command.tau[0];
+  });
+  const Json r = make_report(p, "sim", sim.steps_done(), sim.evaluator(), sim.supervisor().record(),
+                             sim.identifier().method(), {0.0, p.duration_s, {}});
+  std::vector<std::string> actions;
+  for (const auto& x : r["responses"]) actions.push_back(x["action"]);
+  const std::vector<std::string> expected = {"brake_hold",    "release_probe", "brake_hold",
+                                             "release_watch", "brake_hold",    "controlled_stop"};
+  EXPECT_EQ(actions, expected) << r["responses"].dump();
+  Json last;
+  for (const auto& d : r["diagnoses"]) {
+    if (d["joint"] == 1) last = d;
+  }
+  EXPECT_EQ(last["class"], "saturated") << last.dump();
+  EXPECT_TRUE(last["committed"].get<bool>());
+  int committed = 0;
+  for (const auto& d : r["diagnoses"]) committed += d["committed"].get<bool>() ? 1 : 0;
+  EXPECT_EQ(committed, 1) << "one commitment, the right one";
+  ASSERT_GT(probe_steps, 0);
+  const double fs = p.model.fs[0];
+  EXPECT_NEAR(commanded, 1.5 * fs, 1e-9);  // towards q = 0 from the rest position < 0
+  EXPECT_LE(delivered_max, 1.10569 + 1e-6);  // the clamp, not the probe
+  EXPECT_GT(delivered_max, 1.10569 - 1e-6);
+  EXPECT_LE(travel, p.supervisor.watch_travel[0] + 0.5e-3) << "rad";
+}
+
+// A ramp whose torque pushes the way the probe does moves under the probe as a saturated joint
+// would; released at zero command after it, it moves on (its actuator pushes on its own): ramp.
+TEST(Accommodation, ARampThatMovesWithTheProbeMovesOnAtZeroCommand) {
+  ConfigBuilder b;
+  b.add_file("deploy/scenarios/fault_free.pbtxt");
+  b.set("supervisor.apply_responses=true");
+  b.set("run.duration_s=17.032");
+  b.set("run.seed=554353524");
+  b.add_fault("joint=1,type=ramp,onset=5.032,slope=0.252335221");
+  const Json r = run(b.build());
+  std::vector<std::string> actions;
+  for (const auto& x : r["responses"]) actions.push_back(x["action"]);
+  const std::vector<std::string> expected = {"brake_hold", "release_probe", "brake_hold",
+                                             "release_watch", "cut_brake_stop"};
+  EXPECT_EQ(actions, expected) << r["responses"].dump();
+  std::vector<std::string> committed;
+  for (const auto& d : r["diagnoses"]) {
+    if (d["committed"].get<bool>()) committed.push_back(d["class"]);
+  }
+  EXPECT_EQ(committed, std::vector<std::string>{"ramp"}) << r["diagnoses"].dump();
 }
 
 TEST(Determinism, SameScenarioAndSeedGiveIdenticalReports) {

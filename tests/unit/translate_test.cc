@@ -62,8 +62,9 @@ TEST(TranslateEnums, EveryValueMapsBothWaysAndOutOfRangeIsRejected) {
   expect_enum<JointAction, msg::JointAction>({{JointAction::kTrack, msg::TRACK},
                                               {JointAction::kCut, msg::CUT},
                                               {JointAction::kBrake, msg::BRAKE},
-                                              {JointAction::kCutBrake, msg::CUT_BRAKE}},
-                                             4, "JointAction");
+                                              {JointAction::kCutBrake, msg::CUT_BRAKE},
+                                              {JointAction::kProbe, msg::PROBE}},
+                                             5, "JointAction");
   expect_enum<FaultClass, msg::FaultClass>({{FaultClass::kNone, msg::NO_FAULT},
                                             {FaultClass::kFreeSwinging, msg::FREE_SWINGING},
                                             {FaultClass::kLocked, msg::LOCKED},
@@ -88,8 +89,9 @@ TEST(TranslateEnums, EveryValueMapsBothWaysAndOutOfRangeIsRejected) {
                                             {Action::kContinueHealthy, msg::CONTINUE_HEALTHY},
                                             {Action::kControlledStop, msg::CONTROLLED_STOP},
                                             {Action::kSafeStop, msg::SAFE_STOP},
-                                            {Action::kReleaseWatch, msg::RELEASE_WATCH}},
-                                           8, "ResponseAction");
+                                            {Action::kReleaseWatch, msg::RELEASE_WATCH},
+                                            {Action::kReleaseProbe, msg::RELEASE_PROBE}},
+                                           9, "ResponseAction");
   expect_enum<IdentifierMethod, msg::IdentifierMethod>(
       {{IdentifierMethod::kSeedObserver, msg::SEED_OBSERVER},
        {IdentifierMethod::kMomentumObserver, msg::MOMENTUM_OBSERVER}},
@@ -508,6 +510,8 @@ void accommodation(AccommodationEvent& e) {
   e.decided_step = 100;
   e.cmd = AccommodationCommand{};
   e.cmd.apply_step = 102;
+  e.cmd.joint[0] = JointAction::kProbe;
+  e.cmd.probe_torque[0] = -2.25;
   e.cmd.joint[1] = JointAction::kBrake;
   e.cmd.time_scale = 0.5;
   e.cmd.stop = true;
@@ -523,8 +527,10 @@ TEST(Translate, AccommodationCommandRoundTripsAndIsChecked) {
   ASSERT_EQ(from_msg(m, kBounds, back), "");
   EXPECT_EQ(back.seq, 2u);
   EXPECT_EQ(back.decided_step, 100);
-  EXPECT_EQ(back.cmd.joint[0], JointAction::kTrack);
+  EXPECT_EQ(back.cmd.joint[0], JointAction::kProbe);
+  EXPECT_EQ(back.cmd.probe_torque[0], -2.25);
   EXPECT_EQ(back.cmd.joint[1], JointAction::kBrake);
+  EXPECT_EQ(back.cmd.probe_torque[1], 0.0);
   EXPECT_EQ(back.cmd.apply_step, 102);
   EXPECT_EQ(back.cmd.time_scale, 0.5);
   EXPECT_TRUE(back.cmd.stop);
@@ -545,8 +551,18 @@ TEST(Translate, AccommodationCommandRoundTripsAndIsChecked) {
   m.joint().push_back(msg::TRACK);
   EXPECT_EQ(from_msg(m, kBounds, back), "joint: 3 actions, expected 2");
   to_msg(e, 2, m);
-  m.joint()[0] = static_cast<msg::JointAction>(4);
-  EXPECT_EQ(from_msg(m, kBounds, back), "joint[1] 4 unknown");
+  m.joint()[1] = static_cast<msg::JointAction>(5);
+  EXPECT_EQ(from_msg(m, kBounds, back), "joint[2] 5 unknown");
+  // The probe torque: one per joint, finite, and only where the joint is probed.
+  to_msg(e, 2, m);
+  m.probe_torque()[0] = NAN;
+  EXPECT_EQ(from_msg(m, kBounds, back), "probe_torque[1] is not finite");
+  to_msg(e, 2, m);
+  m.probe_torque().pop_back();
+  EXPECT_EQ(from_msg(m, kBounds, back), "probe_torque: 1 values, expected 2 (one per joint)");
+  to_msg(e, 2, m);
+  m.probe_torque()[1] = 1.0;
+  EXPECT_EQ(from_msg(m, kBounds, back), "probe_torque[2] 1.000000 for a joint that is not probed");
   to_msg(e, 2, m);
   m.decided_step(60000);
   EXPECT_EQ(from_msg(m, kBounds, back), "decided_step: step 60000 outside the run's steps 0..59999");
@@ -705,8 +721,8 @@ TEST(Translate, AlertBadFieldsAreRejectedWithTheirNames) {
   m.cls(static_cast<msg::FaultClass>(99));
   EXPECT_EQ(from_msg(m, kBounds, back), "cls 99 unknown");
   to_msg(e, m);
-  m.response(static_cast<msg::ResponseAction>(8));
-  EXPECT_EQ(from_msg(m, kBounds, back), "response 8 unknown");
+  m.response(static_cast<msg::ResponseAction>(9));
+  EXPECT_EQ(from_msg(m, kBounds, back), "response 9 unknown");
   to_msg(e, m);
   m.k(60000);
   EXPECT_EQ(from_msg(m, kBounds, back), "k: step 60000 outside the run's steps 0..59999");
