@@ -23,14 +23,14 @@ build
 cd "$BUILD"
 if [[ "${RFDI_SANITIZE:-OFF}" == ON ]]; then
   # The sanitizers look for memory and undefined-behaviour errors in every path; repeating a path
-  # finds nothing new. Left to the plain suite: the standard sweep sample (the determinism test runs
+  # finds nothing new. Left to the plain suite: the small and the standard sweep (the determinism test runs
   # the same code), the fault-free scenario over ten seeds, two of the three lockstep scenarios
   # (the one that applies responses stays), the run through a discovery server (the services' code
   # is that of the other runs; the server is Fast DDS's), and the plant's accuracy against a fine
   # step (plant_test runs the same integrator). Not built here at all (tests/CMakeLists.txt says
   # why): the several-hosts, DDS Security, outside-tool, recording, browser and fuzz suites.
   ctest --output-on-failure -j "$(nproc)" \
-    -E 'SmallSweep|FaultFree.NoDetectionForSeedsOneToTen|LockstepMatchesSim.*paper_|DiscoveryServerRunMatchesSim|^plant_accuracy_test\.' "$@"
+    -E 'SmallSweep|StandardSweep|FaultFree.NoDetectionForSeedsOneToTen|LockstepMatchesSim.*paper_|DiscoveryServerRunMatchesSim|^plant_accuracy_test\.' "$@"
 else
   ctest --output-on-failure -j "$(nproc)" "$@"
 fi

@@ -376,9 +376,23 @@ TEST(TrueTie, OnlyWhenTheFreeSwingingTwinWouldNotMoveACount) {
   EXPECT_FALSE(tie.final_right());
 }
 
-// The small sweep's cases against the targets the diagnosis meets on the standard sweep, and,
-// for those it does not meet yet (README "Diagnosis across the fault space"), regression floors
-// at what it reaches now, named as such.
+// The standard sweep (the README's table, ./deploy/sweep.sh) against every target. About 25 s
+// on two cores.
+TEST(StandardSweep, MeetsEveryTarget) {
+  const SweepBase base;
+  const std::vector<SweepCase> cases = standard_cases(1, peak_torques(base));
+  const int jobs = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const SweepSummary s = summarize(cases, run_parallel(base, cases, jobs));
+  ASSERT_EQ(s.targets.size(), 20u);
+  for (const SweepTarget& t : s.targets) {
+    EXPECT_TRUE(t.met) << t.description << ": " << t.figure << ", limit "
+                       << (t.at_most ? "<= " : ">= ") << t.limit;
+  }
+}
+
+// The small sweep's 82 runs against the targets they meet, and regression bounds where their
+// few joints miss what the standard sweep meets (one joint is 3 % of a rate here; a p90 of 9
+// joints is their second worst), named as such.
 TEST(SmallSweep, MeetsTheTargetsAndHoldsTheFloors) {
   const SweepBase base;
   const std::vector<SweepCase> cases = small_cases(1, peak_torques(base));
@@ -404,15 +418,14 @@ TEST(SmallSweep, MeetsTheTargetsAndHoldsTheFloors) {
     EXPECT_LE(t->value, at_most) << t->description << " (regression ceiling, target "
                                  << t->limit << "): " << t->figure;
   };
-  // Not met yet: the floors.
-  floor("advisory.final_class_right", 90.0);
-  floor("advisory.first_committed_right", 90.0);
-  floor("applied.final_class_right", 85.0);
-  ceiling("advisory.ramp_slope_error_p90", 12.0);
-  ceiling("advisory.tau_max_error_p90", 8.0);  // met on the standard sweep, 6.75 % on these 9
-  // Met on the standard sweep (0.047), not on these 9 saturated joints (0.075).
-  ceiling("advisory.identification_p90.saturated", 0.12);
+  // Met on the standard sweep, not on these few joints: the bounds (what they reach now).
+  floor("advisory.first_committed_right", 94.0);    // 35 of 37
+  floor("applied.final_class_right", 94.0);         // 33 of 35
+  ceiling("advisory.ramp_slope_error_p90", 6.0);   // 5.34 % on 9 ramps
+  ceiling("advisory.identification_p90.saturated", 0.08);  // 0.075 on 9 saturated joints
   // Met: the targets.
+  expect("advisory.final_class_right");
+  expect("advisory.tau_max_error_p90");
   expect("advisory.class_changes");
   expect("advisory.isolation_errors");
   expect("advisory.false_alarms");
