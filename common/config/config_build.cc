@@ -333,6 +333,17 @@ void check_across_fields(Checker& k, const Config& c, int n) {
     k.require(su.release_probe_fs() > 1, "supervisor.release_probe_fs",
               "expected above 1 (a healthy actuator's probe must overcome the joint's friction), "
               "got " + str(su.release_probe_fs()));
+    const auto& rbf = c.robot();
+    const auto& lim = c.controller().torque_limit();
+    for (int i = 0; i < n && i < rbf.fs_size() && i < lim.size(); ++i) {
+      const double probe = su.release_probe_fs() * rbf.fs(i);
+      k.require(rbf.fs(i) > 0, "robot.fs", "the release probe is sized from f_s: expected it above 0 "
+                "for joint " + str(i + 1) + " (or supervisor.release_probe_fs 0)");
+      k.require(probe < lim[i], "supervisor.release_probe_fs",
+                "the probe of joint " + str(i + 1) + " (" + str(probe) +
+                    " N*m) must be below controller.torque_limit (" + str(lim[i]) +
+                    ": the controller would clamp it)");
+    }
   }
   k.require(c.dds().service_timeout_ms() >= c.dds().heartbeat_period_ms(),
             "dds.service_timeout_ms",

@@ -671,7 +671,7 @@ ClassFit Classifier::decide(int joint, const Stats& st) const {
   const double s_ramp = std::min(s_line, s_ray);
   // The parameters are the winner's (the ray's slope is known better: a ramp seen from its
   // start keeps the ray unless the free line is clearly likelier).
-  if (s_ray <= s_line) {
+  if (ray_ok && s_ray <= s_line) {
     fit.rms_ramp = rms_ray;
     fit.slope = g_ray;
     fit.ramp_start = t_detection_[joint];

@@ -59,6 +59,7 @@ Supervisor::Supervisor(const RobotModel& model, SupervisorParams params)
       q_released_(n_, 0.0),
       until_k_(n_, -1),
       probe_torque_(n_, 0.0),
+      tested_(n_, false),
       last_fit_(n_) {
   for (int i = 0; i < n_; ++i) current_[i].joint = i;
   diagnoses_.reserve(64);
@@ -115,6 +116,11 @@ void Supervisor::respond(int joint, FaultClass cls, const ClassFit& fit, const J
   const ResponseRule rule = p_.rules[static_cast<int>(cls)];
   Action action = rule.action;
   AccommodationCommand next = cmd_;
+  // A joint under a release test (probed, or released at zero command) goes back to its brake
+  // unless the class's response says what it does (a rule may be configured that does not).
+  const bool tested = tested_[joint];
+  tested_[joint] = false;
+  if (tested) next.joint[joint] = JointAction::kBrake;
   std::string why;
   switch (action) {
     case Action::kBrakeHold:
@@ -158,6 +164,8 @@ void Supervisor::respond(int joint, FaultClass cls, const ClassFit& fit, const J
   if (apply) {
     issue(next, s.k);
     frozen_[joint] = true;
+  } else if (tested && p_.apply_responses) {
+    issue(next, s.k);  // no response of its own: the brake back on
   }
   std::string params;
   // (0: not measured -- found by the release tests while the joint was held.)
@@ -189,6 +197,13 @@ const SupervisorStep& Supervisor::service_lost(const std::string& service, const
   }
   // Whatever apply_responses says: that concerns the responses to faults, not the system's own
   // safety. With a service gone the arm is no longer watched (or no longer controlled).
+  // Final: no release test runs from here on, and no later response lifts a brake (issue()).
+  safe_stopped_ = true;
+  for (int j = 0; j < n_; ++j) {
+    phase_[j] = WatchPhase::kOff;
+    probe_torque_[j] = 0.0;
+    tested_[j] = false;
+  }
   const AccommodationCommand next = make_safe_stop(cmd_, n_, k + p_.latency_steps);
   const Response& r = record_response(-1, Action::kSafeStop, k, t, true, next, false);
   issue(next, k);
@@ -219,8 +234,11 @@ std::string Supervisor::what_is_lost(const std::string& service) {
 void Supervisor::issue(const AccommodationCommand& next, int64_t k) {
   cmd_ = next;
   for (int j = 0; j < n_; ++j) {
+    // After a safe stop every joint stays braked (powered off too if a response cut it).
+    if (safe_stopped_ && cmd_.joint[j] != JointAction::kCutBrake) cmd_.joint[j] = JointAction::kBrake;
     if (cmd_.joint[j] != JointAction::kProbe) cmd_.probe_torque[j] = 0.0;
   }
+  if (safe_stopped_) cmd_.stop = true;
   cmd_.apply_step = k + p_.latency_steps;
   out_.command = cmd_;
   if (cmd_.stop && stop_from_ < 0) stop_from_ = cmd_.apply_step;
@@ -370,7 +388,10 @@ int64_t Supervisor::creep_step(int joint, int64_t from_k) const {
 void Supervisor::watch(int joint, const JointSample& s) {
   const WatchPhase phase = phase_[joint];
   if (phase == WatchPhase::kConfirmWait) {
-    if (s.k >= until_k_[joint]) release(joint, s, WatchPhase::kConfirm);
+    // Braked for release_after_s from when the brake took effect, and at rest.
+    if (s.k >= until_k_[joint] && std::abs(s.dq[joint]) < p_.rest_speed) {
+      release(joint, s, WatchPhase::kConfirm);
+    }
     return;
   }
   const double moved = s.q[joint] - q_released_[joint];
@@ -390,11 +411,11 @@ void Supervisor::watch(int joint, const JointSample& s) {
     if (moved * probe_torque_[joint] > 0) {
       AccommodationCommand next = cmd_;
       next.joint[joint] = JointAction::kBrake;
-      record_response(joint, Action::kBrakeHold, s.k, s.t, true, next, true);
+      const Response& r = record_response(joint, Action::kBrakeHold, s.k, s.t, true, next, true);
       issue(next, s.k);
       phase_[joint] = WatchPhase::kConfirmWait;
       probe_torque_[joint] = 0.0;
-      until_k_[joint] = s.k + std::llround(p_.release_after_s / p_.dt);
+      until_k_[joint] = r.apply_step + std::llround(p_.release_after_s / p_.dt);
       raise(Severity::kInfo, joint, FaultClass::kUndetermined, s.k, s.t,
             format("joint %d: moved under the probe; braked, released at zero command in %.1f s "
                    "(a ramp moves on, a saturation does not)",
@@ -453,6 +474,7 @@ void Supervisor::release(int joint, const JointSample& s, WatchPhase phase) {
   const Response& r = record_response(joint, action, s.k, s.t, true, next, true);
   issue(next, s.k);
   phase_[joint] = phase;
+  tested_[joint] = true;
   probe_torque_[joint] = tau;
   q_released_[joint] = s.q[joint];
   until_k_[joint] = r.apply_step + (phase == WatchPhase::kZero ? creep_step(joint, r.apply_step)
@@ -494,17 +516,23 @@ const SupervisorStep& Supervisor::step(const JointSample& s, const DetectorResul
     const bool rest = s.dq.cwiseAbs().maxCoeff() < p_.rest_speed;
     rest_since_ = rest ? (rest_since_ < 0 ? s.k : rest_since_) : -1;
   }
+  int in_test = -1;  // one joint at a time: every other joint held while one is tested
+  for (int i = 0; i < n_; ++i) {
+    if (phase_[i] != WatchPhase::kOff) in_test = i;
+  }
   for (int i = 0; i < n_; ++i) {
     if (phase_[i] != WatchPhase::kOff) {
       watch(i, s);
       continue;
     }
+    if (in_test >= 0 || safe_stopped_) continue;
     if (!p_.apply_responses || !p_.release_watch || frozen_[i] || !provisional_taken_[i] ||
         current_[i].committed() || cmd_.joint[i] != JointAction::kBrake || rest_since_ < 0 ||
         s.k < rest_since_ + std::llround(p_.release_after_s / p_.dt)) {
       continue;
     }
     release(i, s, p_.release_probe_fs > 0 ? WatchPhase::kProbe : WatchPhase::kZero);
+    in_test = i;
   }
 
   for (int i = 0; i < n_; ++i) {

@@ -229,6 +229,8 @@ class Supervisor {
   std::vector<double> q_released_;
   std::vector<int64_t> until_k_;      // the phase's verdict if the joint is still at this step
   std::vector<double> probe_torque_;  // probed with this torque, or 0
+  std::vector<bool> tested_;          // released by a test, its class's response not yet taken
+  bool safe_stopped_ = false;         // a lost service stopped the arm: final
   void release(int joint, const JointSample& s, WatchPhase phase);
   [[nodiscard]] int64_t probe_steps(int joint, const JointSample& s) const;
   [[nodiscard]] int64_t creep_step(int joint, int64_t from_k) const;

@@ -131,9 +131,14 @@ Json diagnosis_json(const Diagnosis& d) {
 
 Json accommodation_json(const dds::AccommodationEvent& e, int n) {
   Json joints = Json::array();
-  for (int i = 0; i < n; ++i) joints.push_back(joint_action_name(e.cmd.joint[i]));
+  Json probe = Json::array();
+  for (int i = 0; i < n; ++i) {
+    joints.push_back(joint_action_name(e.cmd.joint[i]));
+    probe.push_back(e.cmd.probe_torque[i]);
+  }
   return {{"seq", e.seq},         {"apply_step", e.cmd.apply_step}, {"joints", joints},
-          {"stop", e.cmd.stop},   {"time_scale", e.cmd.time_scale}, {"reason", e.reason}};
+          {"probe_torque", probe}, {"stop", e.cmd.stop}, {"time_scale", e.cmd.time_scale},
+          {"reason", e.reason}};
 }
 
 // The DDS side: readers of what the page shows and the acknowledgement's writer, drained by one

@@ -134,7 +134,8 @@ function onDiagnosis(d) {
   }
 }
 function onAccommodation(d) {
-  const parts = d.joints.map((a, i) => "joint " + (i + 1) + ": " + a);
+  const parts = d.joints.map((a, i) => "joint " + (i + 1) + ": " + a +
+                            (a === "probe" ? " " + d.probe_torque[i].toFixed(3) + " N·m" : ""));
   if (d.stop) parts.push("stop");
   if (d.time_scale < 1) parts.push("time scale " + d.time_scale);
   text($("response"), "#" + d.seq + " from step " + d.apply_step + " — " + parts.join(", ") + (d.reason ? " (" + d.reason + ")" : ""));

@@ -226,7 +226,7 @@ static const char* const kFaultClass[] = {"NO_FAULT", "FREE_SWINGING", "LOCKED",
                                           "SATURATED", "UNKNOWN", "UNDETERMINED"};
 static const char* const kResponse[] = {"NO_ACTION",        "BRAKE_HOLD",      "CUT_BRAKE_STOP",
                                         "DERATE",           "CONTINUE_HEALTHY", "CONTROLLED_STOP",
-                                        "SAFE_STOP",        "RELEASE_WATCH"};
+                                        "SAFE_STOP",        "RELEASE_WATCH",   "RELEASE_PROBE"};
 #define COUNT(a) (sizeof(a) / sizeof((a)[0]))
 
 static void put_state(const rfdi_msg_JointState* m) {

@@ -264,6 +264,88 @@ TEST(Accommodation, ARampThatMovesWithTheProbeMovesOnAtZeroCommand) {
   EXPECT_EQ(committed, std::vector<std::string>{"ramp"}) << r["diagnoses"].dump();
 }
 
+// A ramp pushing against the probe moves the other way: committed ramp at once.
+TEST(Accommodation, ARampThatMovesAgainstTheProbeIsARamp) {
+  ConfigBuilder b;
+  b.add_file("deploy/scenarios/fault_free.pbtxt");
+  b.set("supervisor.apply_responses=true");
+  b.set("run.duration_s=31.409");
+  b.set("run.seed=52195210");
+  b.add_fault("joint=1,type=ramp,onset=19.409,slope=0.227634962");
+  const Json r = run(b.build());
+  std::vector<std::string> actions;
+  for (const auto& x : r["responses"]) actions.push_back(x["action"]);
+  const std::vector<std::string> expected = {"brake_hold", "release_probe", "cut_brake_stop"};
+  EXPECT_EQ(actions, expected) << r["responses"].dump();
+  std::vector<std::string> committed;
+  for (const auto& d : r["diagnoses"]) {
+    if (d["committed"].get<bool>()) committed.push_back(d["class"]);
+  }
+  EXPECT_EQ(committed, std::vector<std::string>{"ramp"}) << r["diagnoses"].dump();
+}
+
+// A safe stop is final: a service lost while a joint is probed brakes every joint, and no
+// release test or later response lifts a brake. The supervisor is fed the inputs a run of the
+// probe scenario gave its own (it decides as that run's did up to the loss), and the loss comes
+// 100 ms into the probe.
+TEST(Accommodation, NoReleaseTestAfterASafeStop) {
+  ConfigBuilder b;
+  b.add_file("deploy/scenarios/fault_free.pbtxt");
+  b.set("supervisor.apply_responses=true");
+  b.set("run.duration_s=36.4");
+  b.set("run.seed=715634130");
+  b.add_fault("joint=1,type=saturated,onset=24.381,tau_max=1.10569");
+  const SystemParams p = b.build();
+  struct Input {
+    JointSample sample;
+    DetectorResult detection;
+    Signature signature;
+  };
+  std::vector<Input> inputs;
+  Simulation sim(p);
+  sim.run([&](const StepView& v) { inputs.push_back({v.sample, v.detection, v.signature}); });
+  auto model = make_estimator_model(p);
+  Supervisor sup(*model, p.supervisor);
+  int64_t probe_from = -1, lost_at = -1;
+  size_t responses_at_loss = 0, diagnoses_at_loss = 0;
+  for (const Input& in : inputs) {
+    const SupervisorStep& out = sup.step(in.sample, in.detection, in.signature);
+    if (lost_at >= 0 && out.command) {
+      for (int j = 0; j < 2; ++j) {
+        EXPECT_TRUE(out.command->joint[j] == JointAction::kBrake ||
+                    out.command->joint[j] == JointAction::kCutBrake)
+            << "joint " << j + 1 << " at step " << in.sample.k;
+      }
+      EXPECT_TRUE(out.command->stop);
+    }
+    if (probe_from < 0 && sup.command().joint[0] == JointAction::kProbe) probe_from = in.sample.k;
+    if (probe_from >= 0 && lost_at < 0 && in.sample.k == probe_from + 100) {
+      lost_at = in.sample.k;
+      const SupervisorStep& lost = sup.service_lost("detector", "no heartbeat for 60 ms", lost_at,
+                                                    in.sample.t);
+      ASSERT_TRUE(lost.command.has_value());
+      EXPECT_EQ(lost.command->joint[0], JointAction::kBrake);
+      EXPECT_EQ(lost.command->probe_torque[0], 0.0);
+      responses_at_loss = sup.responses().size();
+      diagnoses_at_loss = sup.diagnoses().size();
+    }
+  }
+  ASSERT_GE(lost_at, 0) << "the probe never started";
+  for (size_t i = responses_at_loss; i < sup.responses().size(); ++i) {
+    EXPECT_NE(sup.responses()[i].action, Action::kReleaseProbe);
+    EXPECT_NE(sup.responses()[i].action, Action::kReleaseWatch);
+  }
+  for (size_t i = diagnoses_at_loss; i < sup.diagnoses().size(); ++i) {
+    EXPECT_FALSE(sup.diagnoses()[i].committed()) << "a verdict of a test the safe stop ended";
+  }
+  EXPECT_EQ(sup.command().joint[0], JointAction::kBrake);
+  EXPECT_EQ(sup.command().joint[1], JointAction::kBrake);
+  // Without the loss the same inputs end in the probe's verdict (the test above): saturated.
+  Supervisor free_run(*model, p.supervisor);
+  for (const Input& in : inputs) free_run.step(in.sample, in.detection, in.signature);
+  EXPECT_EQ(free_run.current_class(0), FaultClass::kSaturated);
+}
+
 TEST(Determinism, SameScenarioAndSeedGiveIdenticalReports) {
   const SystemParams p = load("paper_ramp");
   Json a = run(p), b = run(p);

@@ -211,6 +211,22 @@ TEST(ConfigBounds, TheClassifiersWindowIsBoundedInSamplesAndMemory) {
                   "max_window_s: expected at least locked_min_window_s (40");
 }
 
+TEST(ConfigBounds, TheReleaseProbeIsSizedFromFrictionAndUnderTheTorqueLimit) {
+  expect_rejected({"controller.torque_limit=1.5,15"},
+                  "supervisor.release_probe_fs: the probe of joint 1 (2.25369 N*m) must be below "
+                  "controller.torque_limit (1.5");
+  expect_rejected({"robot.fs=0,0.7"}, "robot.fs: the release probe is sized from f_s");
+  expect_rejected({"supervisor.release_probe_fs=1"}, "supervisor.release_probe_fs: expected above 1");
+  expect_rejected({"supervisor.release_probe_min_fs=1.5"},
+                  "supervisor.release_probe_min_fs: expected below release_probe_fs");
+  // No probe: neither applies.
+  ConfigBuilder b;
+  b.set("supervisor.release_probe_fs=0");
+  b.set("robot.fs=0,0.7");
+  b.set("controller.torque_limit=1.5,15");
+  EXPECT_NO_THROW((void)b.build());
+}
+
 TEST(ConfigBounds, SensorNoiseStaysFinite) {
   // 1e308 counts of noise turned the simulation to NaN and left the detector blind, exit 0.
   expect_rejected({"plant.sensors.noise_counts=1e308"},
