@@ -198,8 +198,7 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
     double v = 0.0;
     if (signature_active && start_k_[i] < 0) {
       bool fresh = pre_c_fresh_[i];
-      const double ct = creep_torque(i, tau[i] - zeta_tau[i], dq[i], pre_c_smooth_[i], fresh);
-      v = std::abs(dq[i]) > p_.locked_max_speed ? 0.0 : creep_speed(i, ct);
+      v = creep_speed(i, creep_torque(i, tau[i] - zeta_tau[i], dq[i], pre_c_smooth_[i], fresh), dq[i]);
       pre_c_fresh_[i] = fresh;
     }
     creep_history_[i][history_head_] = v;
@@ -255,9 +254,8 @@ void Classifier::add(int64_t k, const Vec& tau, const Vec& zeta_tau, const Vec& 
     mono_push(r.dq_max, slot, [&](int s) { return std::abs(r.dq[s]); });
     // The free twin's creep (see the header): the torque the joint takes less the model's
     // friction at its velocity estimate, smoothed, mapped to the creep speed and integrated.
-    // (Only while the joint is as good as still: a moving one's torque is its own deceleration.)
-    const double ct = creep_torque(i, r.act[slot], dq[i], r.c_smooth, r.c_fresh);
-    r.creep_pos += (std::abs(dq[i]) > p_.locked_max_speed ? 0.0 : creep_speed(i, ct)) * p_.dt * p_.decimation;
+    r.creep_pos += creep_speed(i, creep_torque(i, r.act[slot], dq[i], r.c_smooth, r.c_fresh), dq[i]) *
+                   p_.dt * p_.decimation;
     r.creep[slot] = r.creep_pos;
     mono_push(r.creep_max, slot, [&](int s) { return r.creep[s]; });
     mono_push(r.creep_min, slot, [&](int s) { return -r.creep[s]; });
@@ -290,9 +288,10 @@ double Classifier::creep_torque(int joint, double act, double dq, double& smooth
   return smooth;
 }
 
-double Classifier::creep_speed(int joint, double c) const {
+double Classifier::creep_speed(int joint, double c, double dq) const {
   const double vs = p_.coulomb_smoothing, fs = p_.friction_coulomb[joint];
-  if (!(vs > 0) || !(fs > 0)) return 0.0;
+  // Only while the joint is as good as still: a moving one's torque is its own deceleration.
+  if (!(vs > 0) || !(fs > 0) || std::abs(dq) > p_.locked_max_speed) return 0.0;
   // Capped at atanh(tanh 3): a torque above f_s moves a free joint off, faster than any creep.
   constexpr double kCap = 0.99505475368673;  // tanh(3)
   const double ratio = std::min(std::abs(c) / (fs * (1 + p_.locked_creep_friction_margin)), kCap);
@@ -790,7 +789,7 @@ void Classifier::refine(int joint, ClassFit& fit) const {
     }
     const double den = ray ? suu : suu - su * su / n;
     if (den > 0) fit.slope = ray ? sua / den : (sua - su * sa / n) / den;
-      return;
+    return;
   }
   // The clamp level again, over the samples above it: two passes from the decision's level.
   double m = fit.tau_max;

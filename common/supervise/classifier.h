@@ -214,8 +214,8 @@ class Classifier {
   static constexpr int kStopMinFrozen = 5;   // steps a joint must have been frozen
   // The stop test asks for a stop this many times shorter than the deceleration allows: a
   // fault's onset within the fitted steps (a healthy joint's acceleration, then a free one's
-  // deceleration) makes the fit see a gentler one (a free joint 2 measured at 1.1 times its
-  // distance; locks at 5-16 times).
+  // deceleration) makes the fit see a gentler one (README "Diagnosis across the fault space":
+  // the standard sweep with 3 and with 2).
   static constexpr double kStopMargin = 2.0;
   // Whether joint i passed the stop test at its detection (see above).
   [[nodiscard]] bool stop_test(int joint) const { return stopped_fast_[joint]; }
@@ -313,8 +313,9 @@ class Classifier {
   [[nodiscard]] double model_friction(int joint, double dq) const;
   // The model's friction as the observer has it: f_d q' + f_s tanh(q' / coulomb_smoothing).
   [[nodiscard]] double smoothed_friction(int joint, double dq) const;
-  // The twin's creep speed from the smoothed torque c (see Classifier), rad/s.
-  [[nodiscard]] double creep_speed(int joint, double c) const;
+  // The twin's creep speed from the smoothed torque c (see Classifier), rad/s; 0 while the
+  // velocity estimate dq is over locked_max_speed.
+  [[nodiscard]] double creep_speed(int joint, double c, double dq) const;
   struct PreSums {
     double n = 0, fz = 0, ff = 0, zz = 0;
     double lag_zz = 0, lag_zf = 0, lag_fz = 0, lag_ff = 0;  // x_j y_{j-1}

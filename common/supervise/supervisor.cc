@@ -1,5 +1,6 @@
 #include "common/supervise/supervisor.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -58,8 +59,6 @@ Supervisor::Supervisor(const RobotModel& model, SupervisorParams params)
       phase_(n_, WatchPhase::kOff),
       q_released_(n_, 0.0),
       until_k_(n_, -1),
-      probe_torque_(n_, 0.0),
-      tested_(n_, false),
       last_fit_(n_) {
   for (int i = 0; i < n_; ++i) current_[i].joint = i;
   diagnoses_.reserve(64);
@@ -116,10 +115,11 @@ void Supervisor::respond(int joint, FaultClass cls, const ClassFit& fit, const J
   const ResponseRule rule = p_.rules[static_cast<int>(cls)];
   Action action = rule.action;
   AccommodationCommand next = cmd_;
-  // A joint under a release test (probed, or released at zero command) goes back to its brake
-  // unless the class's response says what it does (a rule may be configured that does not).
-  const bool tested = tested_[joint];
-  tested_[joint] = false;
+  // A joint under a release test (probed, or released at zero command: the test's verdict is
+  // this commitment) goes back to its brake unless the class's response says what it does (a
+  // rule may be configured that does not).
+  const bool tested = phase_[joint] != WatchPhase::kOff;
+  phase_[joint] = WatchPhase::kOff;
   if (tested) next.joint[joint] = JointAction::kBrake;
   std::string why;
   switch (action) {
@@ -132,17 +132,14 @@ void Supervisor::respond(int joint, FaultClass cls, const ClassFit& fit, const J
       next.stop = true;
       break;
     case Action::kDerate: {
+      // (tau_max 0: found by the release probe, its clamp not measured.)
       const double scale = fit.tau_max > 0 ? derate_scale(joint, fit.tau_max) : -1.0;
-      if (fit.tau_max <= 0) {
-        // Found by the release probe, its clamp not measured: no derate can be sized.
+      if (scale < p_.min_time_scale) {
         action = Action::kControlledStop;
         next.stop = true;
-        why = "; no derate can be sized without tau_max";
-      } else if (scale < p_.min_time_scale) {
-        action = Action::kControlledStop;
-        next.stop = true;
-        why = format("; no time scale >= %.2f keeps joint %d under tau_max %.3f N*m",
-                     p_.min_time_scale, joint + 1, fit.tau_max);
+        why = fit.tau_max > 0 ? format("; no time scale >= %.2f keeps joint %d under tau_max %.3f N*m",
+                                       p_.min_time_scale, joint + 1, fit.tau_max)
+                              : std::string("; no derate can be sized without tau_max");
       } else {
         next.time_scale = std::min(next.time_scale, scale);
         why = format("; time scale %.3f", next.time_scale);
@@ -157,8 +154,6 @@ void Supervisor::respond(int joint, FaultClass cls, const ClassFit& fit, const J
     case Action::kReleaseProbe: break;
   }
   const bool apply = p_.apply_responses && action != Action::kNone;
-  phase_[joint] = WatchPhase::kOff;
-  probe_torque_[joint] = 0.0;
   const bool whole_arm = action == Action::kControlledStop || action == Action::kSafeStop;
   record_response(whole_arm ? -1 : joint, action, s.k, s.t, apply, next, false);
   if (apply) {
@@ -199,11 +194,7 @@ const SupervisorStep& Supervisor::service_lost(const std::string& service, const
   // safety. With a service gone the arm is no longer watched (or no longer controlled).
   // Final: no release test runs from here on, and no later response lifts a brake (issue()).
   safe_stopped_ = true;
-  for (int j = 0; j < n_; ++j) {
-    phase_[j] = WatchPhase::kOff;
-    probe_torque_[j] = 0.0;
-    tested_[j] = false;
-  }
+  std::fill(phase_.begin(), phase_.end(), WatchPhase::kOff);
   const AccommodationCommand next = make_safe_stop(cmd_, n_, k + p_.latency_steps);
   const Response& r = record_response(-1, Action::kSafeStop, k, t, true, next, false);
   issue(next, k);
@@ -408,14 +399,9 @@ void Supervisor::watch(int joint, const JointSample& s) {
       release(joint, s, WatchPhase::kZero);
       return;
     }
-    if (moved * probe_torque_[joint] > 0) {
-      AccommodationCommand next = cmd_;
-      next.joint[joint] = JointAction::kBrake;
-      const Response& r = record_response(joint, Action::kBrakeHold, s.k, s.t, true, next, true);
-      issue(next, s.k);
+    if (moved * cmd_.probe_torque[joint] > 0) {
       phase_[joint] = WatchPhase::kConfirmWait;
-      probe_torque_[joint] = 0.0;
-      until_k_[joint] = r.apply_step + std::llround(p_.release_after_s / p_.dt);
+      until_k_[joint] = brake_again(joint, s) + std::llround(p_.release_after_s / p_.dt);
       raise(Severity::kInfo, joint, FaultClass::kUndetermined, s.k, s.t,
             format("joint %d: moved under the probe; braked, released at zero command in %.1f s "
                    "(a ramp moves on, a saturation does not)",
@@ -426,18 +412,20 @@ void Supervisor::watch(int joint, const JointSample& s) {
     }
   } else if (still) {
     cls = phase == WatchPhase::kConfirm ? FaultClass::kSaturated : FaultClass::kFreeSwinging;
-    if (cls == FaultClass::kSaturated) {
-      // Braked again first (the saturated class's response leaves the joints as they are).
-      AccommodationCommand next = cmd_;
-      next.joint[joint] = JointAction::kBrake;
-      record_response(joint, Action::kBrakeHold, s.k, s.t, true, next, true);
-      issue(next, s.k);
-    }
+    // (The saturated class's response is the arm's: the joint's own brake, recorded as such.)
+    if (cls == FaultClass::kSaturated) brake_again(joint, s);
   }
-  phase_[joint] = WatchPhase::kOff;
-  probe_torque_[joint] = 0.0;
   fit.candidates[static_cast<int>(cls)] = 1.0;
-  commit(joint, cls, fit, s, true);
+  commit(joint, cls, fit, s, true);  // its response ends the test (respond())
+}
+
+// A tested joint braked again, recorded as a provisional brake_hold; the step it takes effect.
+int64_t Supervisor::brake_again(int joint, const JointSample& s) {
+  AccommodationCommand next = cmd_;
+  next.joint[joint] = JointAction::kBrake;
+  const Response& r = record_response(joint, Action::kBrakeHold, s.k, s.t, true, next, true);
+  issue(next, s.k);
+  return r.apply_step;
 }
 
 // How long a probe (and its confirmation) lasts: the time an actuator clamped at
@@ -474,12 +462,9 @@ void Supervisor::release(int joint, const JointSample& s, WatchPhase phase) {
   const Response& r = record_response(joint, action, s.k, s.t, true, next, true);
   issue(next, s.k);
   phase_[joint] = phase;
-  tested_[joint] = true;
-  probe_torque_[joint] = tau;
   q_released_[joint] = s.q[joint];
-  until_k_[joint] = r.apply_step + (phase == WatchPhase::kZero ? creep_step(joint, r.apply_step)
-                                                                 - r.apply_step
-                                                               : probe_steps(joint, s));
+  until_k_[joint] = phase == WatchPhase::kZero ? creep_step(joint, r.apply_step)
+                                               : r.apply_step + probe_steps(joint, s);
   std::string text;
   if (phase == WatchPhase::kProbe) {
     text = format("joint %d: arm at rest; brake released, probed with %.3f N*m, braked again if "
@@ -516,23 +501,22 @@ const SupervisorStep& Supervisor::step(const JointSample& s, const DetectorResul
     const bool rest = s.dq.cwiseAbs().maxCoeff() < p_.rest_speed;
     rest_since_ = rest ? (rest_since_ < 0 ? s.k : rest_since_) : -1;
   }
-  int in_test = -1;  // one joint at a time: every other joint held while one is tested
-  for (int i = 0; i < n_; ++i) {
-    if (phase_[i] != WatchPhase::kOff) in_test = i;
-  }
+  // One joint at a time: every other joint held while one is tested.
+  bool in_test = std::any_of(phase_.begin(), phase_.end(),
+                             [](WatchPhase w) { return w != WatchPhase::kOff; });
   for (int i = 0; i < n_; ++i) {
     if (phase_[i] != WatchPhase::kOff) {
       watch(i, s);
       continue;
     }
-    if (in_test >= 0 || safe_stopped_) continue;
+    if (in_test || safe_stopped_) continue;
     if (!p_.apply_responses || !p_.release_watch || frozen_[i] || !provisional_taken_[i] ||
         current_[i].committed() || cmd_.joint[i] != JointAction::kBrake || rest_since_ < 0 ||
         s.k < rest_since_ + std::llround(p_.release_after_s / p_.dt)) {
       continue;
     }
     release(i, s, p_.release_probe_fs > 0 ? WatchPhase::kProbe : WatchPhase::kZero);
-    in_test = i;
+    in_test = true;
   }
 
   for (int i = 0; i < n_; ++i) {

@@ -225,13 +225,13 @@ class Supervisor {
   std::vector<uint32_t> candidate_set_;  // bit c: class c is a candidate
   // The active tests of a braked, undetermined joint (see watch()).
   enum class WatchPhase : uint8_t { kOff, kProbe, kConfirmWait, kConfirm, kZero };
+  // (kOff from the response to its verdict on; a probed joint's torque is in cmd_.probe_torque.)
   std::vector<WatchPhase> phase_;
   std::vector<double> q_released_;
   std::vector<int64_t> until_k_;      // the phase's verdict if the joint is still at this step
-  std::vector<double> probe_torque_;  // probed with this torque, or 0
-  std::vector<bool> tested_;          // released by a test, its class's response not yet taken
   bool safe_stopped_ = false;         // a lost service stopped the arm: final
   void release(int joint, const JointSample& s, WatchPhase phase);
+  int64_t brake_again(int joint, const JointSample& s);
   [[nodiscard]] int64_t probe_steps(int joint, const JointSample& s) const;
   [[nodiscard]] int64_t creep_step(int joint, int64_t from_k) const;
   std::vector<ClassFit> last_fit_;

@@ -29,6 +29,31 @@ Json run(const SystemParams& p) {
                      sim.identifier().method(), {0.0, p.duration_s, {}});
 }
 
+// The fault-free scenario with responses applied, one fault injected.
+SystemParams applied(const std::string& seed, const std::string& duration_s, const std::string& fault) {
+  ConfigBuilder b;
+  b.add_file("deploy/scenarios/fault_free.pbtxt");
+  b.set("supervisor.apply_responses=true");
+  b.set("run.duration_s=" + duration_s);
+  b.set("run.seed=" + seed);
+  b.add_fault(fault);
+  return b.build();
+}
+
+std::vector<std::string> actions_of(const Json& r) {
+  std::vector<std::string> out;
+  for (const auto& x : r["responses"]) out.push_back(x["action"]);
+  return out;
+}
+
+std::vector<std::string> committed_classes(const Json& r) {
+  std::vector<std::string> out;
+  for (const auto& d : r["diagnoses"]) {
+    if (d["committed"].get<bool>()) out.push_back(d["class"]);
+  }
+  return out;
+}
+
 TEST(FaultFree, NoDetectionForSeedsOneToTen) {
   for (int seed = 1; seed <= 10; ++seed) {
     const Json r = run(load("fault_free", {"run.seed=" + std::to_string(seed)}));
@@ -169,17 +194,8 @@ TEST(Isolation, AJointLockingAtFullSpeedFlagsOnlyItself) {
 // possible), released at zero command once the arm is at rest, seen moving and committed as a
 // ramp: the actuator is then cut.
 TEST(Accommodation, AnAppliedRampIsCommittedAsRamp) {
-  ConfigBuilder b;
-  b.add_file("deploy/scenarios/fault_free.pbtxt");
-  b.set("supervisor.apply_responses=true");
-  b.set("run.duration_s=70");
-  b.set("run.seed=3");
-  b.add_fault("joint=1,type=ramp,onset=40,slope=0.05");
-  const Json r = run(b.build());
-  std::vector<std::string> committed;
-  for (const auto& d : r["diagnoses"]) {
-    if (d["committed"].get<bool>()) committed.push_back(d["class"]);
-  }
+  const Json r = run(applied("3", "70", "joint=1,type=ramp,onset=40,slope=0.05"));
+  const std::vector<std::string> committed = committed_classes(r);
   ASSERT_FALSE(committed.empty()) << r["diagnoses"].dump();
   for (const auto& c : committed) EXPECT_EQ(c, "ramp") << r["diagnoses"].dump();
   ASSERT_FALSE(r["responses"].empty());
@@ -194,13 +210,7 @@ TEST(Accommodation, AnAppliedRampIsCommittedAsRamp) {
 // truth: the actuator delivered the clamp, not the probe, and the joint moved no more than the
 // watch travel plus what the brake lets through.
 TEST(Accommodation, AReleaseProbeFindsASaturationThatZeroCommandHides) {
-  ConfigBuilder b;
-  b.add_file("deploy/scenarios/fault_free.pbtxt");
-  b.set("supervisor.apply_responses=true");
-  b.set("run.duration_s=36.4");
-  b.set("run.seed=715634130");
-  b.add_fault("joint=1,type=saturated,onset=24.381,tau_max=1.10569");
-  const SystemParams p = b.build();
+  const SystemParams p = applied("715634130", "36.4", "joint=1,type=saturated,onset=24.381,tau_max=1.10569");
   Simulation sim(p);
   int probe_steps = 0;
   double q_start = NAN, travel = 0, delivered_max = 0, commanded = 0, previous = NAN;
@@ -220,20 +230,16 @@ TEST(Accommodation, AReleaseProbeFindsASaturationThatZeroCommandHides) {
   });
   const Json r = make_report(p, "sim", sim.steps_done(), sim.evaluator(), sim.supervisor().record(),
                              sim.identifier().method(), {0.0, p.duration_s, {}});
-  std::vector<std::string> actions;
-  for (const auto& x : r["responses"]) actions.push_back(x["action"]);
   const std::vector<std::string> expected = {"brake_hold",    "release_probe", "brake_hold",
                                              "release_watch", "brake_hold",    "controlled_stop"};
-  EXPECT_EQ(actions, expected) << r["responses"].dump();
+  EXPECT_EQ(actions_of(r), expected) << r["responses"].dump();
   Json last;
   for (const auto& d : r["diagnoses"]) {
     if (d["joint"] == 1) last = d;
   }
   EXPECT_EQ(last["class"], "saturated") << last.dump();
   EXPECT_TRUE(last["committed"].get<bool>());
-  int committed = 0;
-  for (const auto& d : r["diagnoses"]) committed += d["committed"].get<bool>() ? 1 : 0;
-  EXPECT_EQ(committed, 1) << "one commitment, the right one";
+  EXPECT_EQ(committed_classes(r).size(), 1u) << "one commitment, the right one";
   ASSERT_GT(probe_steps, 0);
   const double fs = p.model.fs[0];
   EXPECT_NEAR(commanded, 1.5 * fs, 1e-9);  // towards q = 0 from the rest position < 0
@@ -245,43 +251,19 @@ TEST(Accommodation, AReleaseProbeFindsASaturationThatZeroCommandHides) {
 // A ramp whose torque pushes the way the probe does moves under the probe as a saturated joint
 // would; released at zero command after it, it moves on (its actuator pushes on its own): ramp.
 TEST(Accommodation, ARampThatMovesWithTheProbeMovesOnAtZeroCommand) {
-  ConfigBuilder b;
-  b.add_file("deploy/scenarios/fault_free.pbtxt");
-  b.set("supervisor.apply_responses=true");
-  b.set("run.duration_s=17.032");
-  b.set("run.seed=554353524");
-  b.add_fault("joint=1,type=ramp,onset=5.032,slope=0.252335221");
-  const Json r = run(b.build());
-  std::vector<std::string> actions;
-  for (const auto& x : r["responses"]) actions.push_back(x["action"]);
+  const Json r = run(applied("554353524", "17.032", "joint=1,type=ramp,onset=5.032,slope=0.252335221"));
   const std::vector<std::string> expected = {"brake_hold", "release_probe", "brake_hold",
                                              "release_watch", "cut_brake_stop"};
-  EXPECT_EQ(actions, expected) << r["responses"].dump();
-  std::vector<std::string> committed;
-  for (const auto& d : r["diagnoses"]) {
-    if (d["committed"].get<bool>()) committed.push_back(d["class"]);
-  }
-  EXPECT_EQ(committed, std::vector<std::string>{"ramp"}) << r["diagnoses"].dump();
+  EXPECT_EQ(actions_of(r), expected) << r["responses"].dump();
+  EXPECT_EQ(committed_classes(r), std::vector<std::string>{"ramp"}) << r["diagnoses"].dump();
 }
 
 // A ramp pushing against the probe moves the other way: committed ramp at once.
 TEST(Accommodation, ARampThatMovesAgainstTheProbeIsARamp) {
-  ConfigBuilder b;
-  b.add_file("deploy/scenarios/fault_free.pbtxt");
-  b.set("supervisor.apply_responses=true");
-  b.set("run.duration_s=31.409");
-  b.set("run.seed=52195210");
-  b.add_fault("joint=1,type=ramp,onset=19.409,slope=0.227634962");
-  const Json r = run(b.build());
-  std::vector<std::string> actions;
-  for (const auto& x : r["responses"]) actions.push_back(x["action"]);
+  const Json r = run(applied("52195210", "31.409", "joint=1,type=ramp,onset=19.409,slope=0.227634962"));
   const std::vector<std::string> expected = {"brake_hold", "release_probe", "cut_brake_stop"};
-  EXPECT_EQ(actions, expected) << r["responses"].dump();
-  std::vector<std::string> committed;
-  for (const auto& d : r["diagnoses"]) {
-    if (d["committed"].get<bool>()) committed.push_back(d["class"]);
-  }
-  EXPECT_EQ(committed, std::vector<std::string>{"ramp"}) << r["diagnoses"].dump();
+  EXPECT_EQ(actions_of(r), expected) << r["responses"].dump();
+  EXPECT_EQ(committed_classes(r), std::vector<std::string>{"ramp"}) << r["diagnoses"].dump();
 }
 
 // A safe stop is final: a service lost while a joint is probed brakes every joint, and no
@@ -289,13 +271,7 @@ TEST(Accommodation, ARampThatMovesAgainstTheProbeIsARamp) {
 // probe scenario gave its own (it decides as that run's did up to the loss), and the loss comes
 // 100 ms into the probe.
 TEST(Accommodation, NoReleaseTestAfterASafeStop) {
-  ConfigBuilder b;
-  b.add_file("deploy/scenarios/fault_free.pbtxt");
-  b.set("supervisor.apply_responses=true");
-  b.set("run.duration_s=36.4");
-  b.set("run.seed=715634130");
-  b.add_fault("joint=1,type=saturated,onset=24.381,tau_max=1.10569");
-  const SystemParams p = b.build();
+  const SystemParams p = applied("715634130", "36.4", "joint=1,type=saturated,onset=24.381,tau_max=1.10569");
   struct Input {
     JointSample sample;
     DetectorResult detection;
