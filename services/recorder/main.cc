@@ -120,24 +120,28 @@ class RecorderService : public Service {
         plant_checked_ = now;
         if (peers_.watch().local(plant->last) && dds::HealthMonitor::process_gone(plant->last.pid())) {
           plant_gone_ = true;
+          gone_step_ = newest_k_;
           log_->warn("the plant (pid {}) is gone: recording up to step {}", plant->last.pid(), newest_k_);
         } else if (now - plant->seen > plant_silence_limit()) {
           plant_gone_ = true;
+          gone_step_ = newest_k_;
           log_->warn("the plant (pid {}) has been silent for {:.1f} s: taken for gone, recording up to step {}",
                      plant->last.pid(), std::chrono::duration<double>(now - plant->seen).count(), newest_k_);
         }
       }
       if (plant_done || plant_gone_) {
         // FINISHED: every step; SHUTTING_DOWN: last_step steps were simulated, the states of
-        // 0..last_step - 1 published; gone: up to the newest step received.
-        const int64_t last_step = plant_gone_ && !plant_done ? newest_k_
+        // 0..last_step - 1 published; gone: up to the newest step received then (a stopped plant
+        // that resumes afterwards does not keep the recording going).
+        const int64_t last_step = plant_gone_ && !plant_done ? gone_step_
                                   : plant->last.state() == msg::FINISHED
                                       ? p_.steps - 1
                                       : std::min<int64_t>(plant->last.last_step(), p_.steps) - 1;
         if (finished_at == Clock::time_point{}) finished_at = now;
-        if (progress_at_ == Clock::time_point{} || newest_k_ != stalled_at_ || last_k_ != scored_at_) {
+        const int64_t newest = std::min(newest_k_, last_step);
+        if (progress_at_ == Clock::time_point{} || newest != stalled_at_ || last_k_ != scored_at_) {
           progress_at_ = now;
-          stalled_at_ = newest_k_;
+          stalled_at_ = newest;
           scored_at_ = last_k_;
         }
         // A short grace lets late alert updates (acknowledgements) in.
@@ -586,6 +590,7 @@ class RecorderService : public Service {
   Step last_;  // the last scored step's torque, residual and signature
   bool have_last_ = false;
   bool plant_gone_ = false;
+  int64_t gone_step_ = -1;  // the newest step received when the plant was taken for gone
   Clock::time_point plant_checked_{};
   Clock::time_point first_state_{}, last_scored_{}, progress_at_{};
   int64_t stalled_at_ = -1, scored_at_ = -1;

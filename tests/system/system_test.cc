@@ -647,7 +647,10 @@ TEST_F(System, APlantAliveButSilentEndsTheRecordingAfterFiveSeconds) {
   ASSERT_TRUE(given_up) << slurp(dir_ + "/recorder.log");
   const double after_s = ((*given_up)["mono_ns"].get<int64_t>() - t_stop) * 1e-9;
   std::printf("the recorder gave up on the silent plant %.1f s after it was stopped\n", after_s);
-  EXPECT_GE(after_s, 5.0);
+  // The recorder counts the silence from the plant's last heartbeat it received, which came up to
+  // a heartbeat period (10 ms) and its delivery before the stop: the service timeout (50 ms)
+  // bounds how old it was.
+  EXPECT_GE(after_s, 5.0 - 0.05);
   ASSERT_EQ(wait_for(run, 30s), 0) << slurp(dir_ + "/run.out");
   const Json r = Json::parse(slurp(dir_ + "/run.json"));
   EXPECT_FALSE(r["timing"]["complete"].get<bool>()) << r["timing"].dump();
