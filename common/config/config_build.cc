@@ -198,9 +198,11 @@ double stiffest_rate(const Wam2Params& w, const std::array<double, 2>& d) {
   return worst;
 }
 
-// The stability interval of classical RK4 on the negative real axis is h lambda <= 2.785; the
-// margin keeps the sub-step clear of its edge, where the friction would ring.
+// The stability intervals on the negative real axis: h lambda <= 2.785 for classical RK4, 3.307
+// for Dormand-Prince 5; the margin (0.9 of each) keeps the finest sub-step clear of the edge,
+// where the friction would ring.
 constexpr double kRk4MaxStep = 2.5;
+constexpr double kDp5MaxStep = 2.97;
 
 void check_across_fields(Checker& k, const Config& c, int n) {
   const auto& run = c.run();
@@ -229,8 +231,13 @@ void check_across_fields(Checker& k, const Config& c, int n) {
   const auto& se = pl.sensors();
   k.range("plant.sensors.velocity_cutoff_hz", se.velocity_cutoff_hz(), 0, 0.45 / dt, true,
           "at most 0.45 / run.dt_s: below Nyquist, where the bilinear transform holds");
-  // The RK4 sub-step against the stiffest velocity-proportional torque of the true plant: the
+  // The finest sub-step against the stiffest velocity-proportional torque of the true plant: the
   // brake's damping, viscous friction and the slope f_s / v_s of the smooth Coulomb friction.
+  const bool dp5 = pl.integrator() == config::DP5;
+  if (dp5 && (pl.substeps() & (pl.substeps() - 1)) != 0) {
+    k.fail("plant.substeps", "DP5 halves its sub-step: expected a power of two, got " +
+                                 std::to_string(pl.substeps()));
+  }
   {
     const auto& mm = pl.mismatch();
     Wam2Params truth{rb.p1(), rb.p2(), rb.p3(), {rb.fd(0), rb.fd(1)}, {rb.fs(0), rb.fs(1)}};
@@ -246,13 +253,17 @@ void check_across_fields(Checker& k, const Config& c, int n) {
       }
       const double lambda = stiffest_rate(truth, d);
       const double h = dt / pl.substeps();
-      if (h * lambda > kRk4MaxStep) {
+      const double max_step = dp5 ? kDp5MaxStep : kRk4MaxStep;
+      if (h * lambda > max_step) {
+        double need = std::ceil(dt * lambda / max_step);
+        if (dp5) need = std::exp2(std::ceil(std::log2(need)));
         k.fail("plant.substeps",
-               "an RK4 sub-step of run.dt_s / substeps = " + str(h) + " s against the stiffest " +
-                   "rate of the plant's brake and friction, " + str(lambda) +
+               std::string("the finest sub-step of run.dt_s / substeps = ") + str(h) +
+                   " s against the stiffest rate of the plant's brake and friction, " +
+                   str(lambda) +
                    " 1/s (brake.damping + f_d + f_s / coulomb_smoothing over the inertia), is " +
-                   str(h * lambda) + "; RK4 needs at most " + str(kRk4MaxStep) +
-                   ": expected substeps >= " + str(std::ceil(dt * lambda / kRk4MaxStep)) +
+                   str(h * lambda) + "; " + (dp5 ? "DP5" : "RK4") + " needs at most " +
+                   str(max_step) + ": expected substeps >= " + str(need) +
                    " (or a wider plant.coulomb_smoothing, less plant.brake.damping)");
       }
     } else {
@@ -444,7 +455,9 @@ SystemParams ConfigBuilder::build() const {
 
   PlantParams& pp = s.plant;
   pp.dt = s.dt;
+  pp.integrator = pl.integrator() == config::RK4 ? PlantIntegrator::kRk4 : PlantIntegrator::kDp5;
   pp.substeps = pl.substeps();
+  pp.tolerance = pl.tolerance();
   pp.q0 = to_vec(pl.q0());
   pp.dq0 = to_vec(pl.dq0());
   pp.brake.max_torque = to_vec(pl.brake().max_torque());
@@ -642,6 +655,7 @@ std::string unset_params(const SystemParams& p) {
   const PlantParams& pl = p.plant;
   number("plant.dt", pl.dt);
   count("plant.substeps", pl.substeps);
+  if (pl.integrator == PlantIntegrator::kDp5) number("plant.tolerance", pl.tolerance);
   joints("plant.q0", pl.q0);
   joints("plant.dq0", pl.dq0);
   joints("plant.brake.max_torque", pl.brake.max_torque);

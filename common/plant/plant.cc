@@ -51,6 +51,11 @@ Plant::Plant(std::unique_ptr<RobotModel> truth, PlantParams params)
     need(p_.sensors.noise_std, "sensor noise");
   }
   if (p_.dt <= 0 || p_.substeps < 1) throw std::invalid_argument("plant: dt and substeps > 0");
+  if (p_.integrator == PlantIntegrator::kUnset) throw std::invalid_argument("plant: no integrator");
+  if (p_.integrator == PlantIntegrator::kDp5 &&
+      ((p_.substeps & (p_.substeps - 1)) != 0 || !(p_.tolerance > 0))) {
+    throw std::invalid_argument("plant: dp5 needs substeps a power of two and a tolerance > 0");
+  }
   if (p_.faults.size() > kMaxFaults) {
     throw std::invalid_argument("plant: more than " + std::to_string(kMaxFaults) + " faults");
   }
@@ -64,9 +69,7 @@ Plant::Plant(std::unique_ptr<RobotModel> truth, PlantParams params)
   q_ = p_.q0;
   dq_ = p_.dq0;
   tau_cmd_ = Vec::Zero(n_);
-  for (Deriv* d : {&k1_, &k2_, &k3_, &k4_}) {
-    d->dq = d->ddq = d->zeta = d->brake = Vec::Zero(n_);
-  }
+  for (Deriv& d : k_general_) d.dq = d.ddq = d.zeta = d.brake = Vec::Zero(n_);
   // Bilinear-transform Butterworth low-pass, prewarped at the cut-off.
   const double K = std::tan(M_PI * p_.sensors.velocity_cutoff_hz * p_.dt);
   const double norm = 1.0 / (1.0 + std::sqrt(2.0) * K + K * K);
@@ -247,46 +250,158 @@ void Plant::step(const TorqueCommand& cmd) {
   }
   update_holds(false);
 
-  const double h = p_.dt / p_.substeps;
-  Vec zeta_sum = Vec::Zero(n_), brake_sum = Vec::Zero(n_);
+  // The step-averaged fault and brake torques: each sub-step's weighted by its share of dt.
+  truth_.zeta.setZero();
+  truth_.brake_torque.setZero();
   if (fast2_) {
-    integrate2(h, zeta_sum, brake_sum);
+    integrate2(truth_.zeta, truth_.brake_torque);
   } else {
-    integrate(h, zeta_sum, brake_sum);
+    integrate(truth_.zeta, truth_.brake_torque);
   }
   ++k_;
-  truth_.zeta = zeta_sum / (6.0 * p_.substeps);
-  truth_.brake_torque = brake_sum / (6.0 * p_.substeps);
   sample_.tau_applied = tau_cmd_;
   for (int i = 0; i < n_; ++i) sample_.braked[i] = brake_cmd_[i];
   measure(/*first=*/false);
   compute_truth_state();
 }
 
-void Plant::integrate(double h, Vec& zeta_sum, Vec& brake_sum) {
+namespace {
+
+// An explicit Runge-Kutta method: nodes c, the strictly lower matrix a, weights b. `fsal`: the
+// last stage is evaluated at the sub-step's end state (its row of a is b), so it is the next
+// sub-step's first. `embedded`: the weights of a lower-order solution, whose difference from b's
+// estimates the local error.
+struct Tableau {
+  int stages;
+  double c[7];
+  double a[7][7];
+  double b[7];
+  bool fsal;
+  bool adaptive;
+  double embedded[7];
+};
+
+// Classical RK4, fixed sub-steps (h lambda <= 2.785 on the negative real axis).
+constexpr Tableau kRk4{4,
+                       {0, 0.5, 0.5, 1},
+                       {{}, {0.5}, {0, 0.5}, {0, 0, 1}},
+                       {1.0 / 6, 1.0 / 3, 1.0 / 3, 1.0 / 6},
+                       false,
+                       false,
+                       {}};
+
+// Dormand-Prince 5(4): the fifth-order solution, its error estimated by the embedded fourth-order
+// one (h lambda <= 3.307 on the negative real axis).
+constexpr Tableau kDp5{
+    7,
+    {0, 1.0 / 5, 3.0 / 10, 4.0 / 5, 8.0 / 9, 1, 1},
+    {{},
+     {1.0 / 5},
+     {3.0 / 40, 9.0 / 40},
+     {44.0 / 45, -56.0 / 15, 32.0 / 9},
+     {19372.0 / 6561, -25360.0 / 2187, 64448.0 / 6561, -212.0 / 729},
+     {9017.0 / 3168, -355.0 / 33, 46732.0 / 5247, 49.0 / 176, -5103.0 / 18656},
+     {35.0 / 384, 0, 500.0 / 1113, 125.0 / 192, -2187.0 / 6784, 11.0 / 84}},
+    {35.0 / 384, 0, 500.0 / 1113, 125.0 / 192, -2187.0 / 6784, 11.0 / 84, 0},
+    true,
+    true,
+    {5179.0 / 57600, 0, 7571.0 / 16695, 393.0 / 640, -92097.0 / 339200, 187.0 / 2100, 1.0 / 40}};
+
+const Tableau& tableau(PlantIntegrator m) { return m == PlantIntegrator::kRk4 ? kRk4 : kDp5; }
+
+// A sub-step whose estimated error is below this fraction of the tolerance lets the next one be
+// twice as long: the fourth-order estimate grows 2^5 = 32 times with the step, so this keeps a
+// margin of 2.
+constexpr double kCoarsen = 1.0 / 64;
+
+}  // namespace
+
+// The sub-step schedule, the same for both paths. A fixed method takes `substeps` equal
+// sub-steps. The adaptive one takes sub-steps of dt / 2^level_: a sub-step whose error estimate
+// exceeds the tolerance is taken again at half the length (down to dt / substeps, the finest,
+// which is accepted whatever its estimate), and one well within it lets the next be twice as
+// long where the two halves would tile the step. The level carries over from step to step.
+// `trial(h)` evaluates a sub-step from the current state and returns its error over the
+// tolerance; `accept(h)` commits it.
+template <class Trial, class Accept>
+void Plant::run_substeps(Trial&& trial, Accept&& accept) {
+  if (!tableau(p_.integrator).adaptive) {
+    const double h = p_.dt / p_.substeps;
+    for (int s = 0; s < p_.substeps; ++s) {
+      trial(h);
+      accept(h);
+    }
+    return;
+  }
+  const int finest = p_.substeps;
+  int pos = 0;  // in sub-steps of the finest
+  while (pos < finest) {
+    const int n = 1 << level_;
+    const double h = p_.dt / n;
+    const double err = trial(h);
+    if (err > 1.0 && n < finest) {
+      ++level_;
+      ++stats_.rejected;
+      continue;
+    }
+    accept(h);
+    ++stats_.substeps;
+    pos += finest / n;
+    if (err < kCoarsen && level_ > 0 && pos % (2 * finest / n) == 0) --level_;
+  }
+}
+
+void Plant::integrate(Vec& zeta_sum, Vec& brake_sum) {
+  const Tableau& tb = tableau(p_.integrator);
   double t = k_ * p_.dt;
-  for (int s = 0; s < p_.substeps; ++s) {
-    derivative(t, q_, dq_, k1_);
-    derivative(t + 0.5 * h, q_ + 0.5 * h * k1_.dq, dq_ + 0.5 * h * k1_.ddq, k2_);
-    derivative(t + 0.5 * h, q_ + 0.5 * h * k2_.dq, dq_ + 0.5 * h * k2_.ddq, k3_);
-    derivative(t + h, q_ + h * k3_.dq, dq_ + h * k3_.ddq, k4_);
-    q_ += h / 6.0 * (k1_.dq + 2.0 * k2_.dq + 2.0 * k3_.dq + k4_.dq);
-    dq_ += h / 6.0 * (k1_.ddq + 2.0 * k2_.ddq + 2.0 * k3_.ddq + k4_.ddq);
-    zeta_sum += k1_.zeta + 2.0 * k2_.zeta + 2.0 * k3_.zeta + k4_.zeta;
-    brake_sum += k1_.brake + 2.0 * k2_.brake + 2.0 * k3_.brake + k4_.brake;
+  Vec qs(n_), dqs(n_);
+  auto trial = [&](double h) {
+    for (int i = 0; i < tb.stages; ++i) {
+      qs = q_;
+      dqs = dq_;
+      for (int j = 0; j < i; ++j) {
+        if (tb.a[i][j] == 0) continue;
+        qs += (h * tb.a[i][j]) * k_general_[j].dq;
+        dqs += (h * tb.a[i][j]) * k_general_[j].ddq;
+      }
+      derivative(t + tb.c[i] * h, qs, dqs, k_general_[i]);
+    }
+    if (!tb.adaptive) return 0.0;
+    double err = 0;
+    for (int i = 0; i < n_; ++i) {
+      double eq = 0, edq = 0;
+      for (int j = 0; j < tb.stages; ++j) {
+        const double d = h * (tb.b[j] - tb.embedded[j]);
+        eq += d * k_general_[j].dq[i];
+        edq += d * k_general_[j].ddq[i];
+      }
+      err = std::max({err, std::abs(eq), std::abs(edq) * p_.dt});
+    }
+    return err / p_.tolerance;
+  };
+  auto accept = [&](double h) {
+    const double w = h / p_.dt;
+    for (int j = 0; j < tb.stages; ++j) {
+      if (tb.b[j] == 0) continue;
+      q_ += (h * tb.b[j]) * k_general_[j].dq;
+      dq_ += (h * tb.b[j]) * k_general_[j].ddq;
+      zeta_sum += (w * tb.b[j]) * k_general_[j].zeta;
+      brake_sum += (w * tb.b[j]) * k_general_[j].brake;
+    }
     for (int i = 0; i < n_; ++i) {
       if (held_[i]) dq_[i] = 0.0;  // exact, not merely to integration accuracy
     }
     t += h;
     update_holds(true);
-  }
+  };
+  run_substeps(trial, accept);
 }
 
 namespace {
 
 // cos and sin of q2 + d from those of q2 (the angle-addition formulas), with cos d and sin d from
 // their Taylor series: for |d| <= 1/64 the first omitted terms are below 1e-21, so the result is
-// as exact as sincos's, to rounding. A larger d (a joint faster than 60 rad/s over a 0.25 ms
+// as exact as sincos's, to rounding. A larger d (a joint faster than 15.6 rad/s over a 1 ms
 // sub-step) takes sincos.
 void trig_shifted(double q2, double c2, double s2, double d, double& c, double& s) {
   if (std::abs(d) > 1.0 / 64) {
@@ -304,41 +419,82 @@ void trig_shifted(double q2, double c2, double s2, double d, double& c, double& 
 }  // namespace
 
 // integrate() for two joints, on fixed-size vectors: the state leaves them only for
-// update_holds(), which may stop a joint. Each sub-step evaluates M and N at its start (reused
-// from compute_truth_state() at the step's first) and carries cos q2, sin q2 from there to the
-// three later stages (trig_shifted), so sincos runs once per sub-step, not four times.
-void Plant::integrate2(double h, Vec& zeta_sum, Vec& brake_sum) {
+// update_holds(), which may stop a joint. A sub-step's first stage is M and N at its start: from
+// compute_truth_state() at the step's first, from the sub-step before's last stage where the
+// method has it (FSAL) and no hold changed the state. Its later stages carry cos q2, sin q2 from
+// there (trig_shifted), so sincos runs once per step, not at every stage.
+void Plant::integrate2(Vec& zeta_sum, Vec& brake_sum) {
   using V2 = Eigen::Vector2d;
+  const Tableau& tb = tableau(p_.integrator);
+  const int last = tb.stages - 1;
   double t = k_ * p_.dt;
   V2 q(q_[0], q_[1]), dq(dq_[0], dq_[1]), zs = V2::Zero(), bs = V2::Zero();
-  Deriv2 a, b, c, d;
-  // A later stage: q2 is the base's moved by `shift`, the velocity dqs.
-  auto stage = [&](double ts, const Dynamics2& base, double shift, const V2& dqs, Deriv2& out) {
-    double c2, s2;
-    trig_shifted(base.q[1], base.c2, base.s2, shift, c2, s2);
-    Eigen::Matrix2d M;
-    V2 N;
-    wam_->dynamics2_trig(c2, s2, dqs, M, N);
-    derivative2(ts, dqs, M, N, out);
+  std::array<Deriv2, 7> k;
+  Dynamics2 base, end, scratch;
+  bool first_valid = false;  // base and k[0] are the state's now
+  V2 dq_step, ddq_step;      // the sub-step's increments of q and dq
+  auto trial = [&](double h) {
+    if (!first_valid) {
+      base = dynamics2(q, dq);
+      derivative2(t, dq, base.M, base.N, k[0]);
+      first_valid = true;
+    }
+    for (int i = 1; i < tb.stages; ++i) {
+      // Summed as the increments below are, so that a FSAL method's last stage is evaluated at
+      // the end state bit for bit.
+      V2 dq_inc = V2::Zero(), ddq_inc = V2::Zero();
+      for (int j = 0; j < i; ++j) {
+        if (tb.a[i][j] == 0) continue;
+        dq_inc += (h * tb.a[i][j]) * k[j].dq;
+        ddq_inc += (h * tb.a[i][j]) * k[j].ddq;
+      }
+      Dynamics2& st = (tb.fsal && i == last) ? end : scratch;
+      trig_shifted(base.q[1], base.c2, base.s2, dq_inc[1], st.c2, st.s2);
+      st.dq = dq + ddq_inc;
+      wam_->dynamics2_trig(st.c2, st.s2, st.dq, st.M, st.N);
+      derivative2(t + tb.c[i] * h, st.dq, st.M, st.N, k[i]);
+    }
+    dq_step = ddq_step = V2::Zero();
+    for (int j = 0; j < tb.stages; ++j) {
+      if (tb.b[j] == 0) continue;
+      dq_step += (h * tb.b[j]) * k[j].dq;
+      ddq_step += (h * tb.b[j]) * k[j].ddq;
+    }
+    if (!tb.adaptive) return 0.0;
+    V2 eq = V2::Zero(), edq = V2::Zero();
+    for (int j = 0; j < tb.stages; ++j) {
+      const double d = h * (tb.b[j] - tb.embedded[j]);
+      eq += d * k[j].dq;
+      edq += d * k[j].ddq;
+    }
+    return std::max(eq.cwiseAbs().maxCoeff(), edq.cwiseAbs().maxCoeff() * p_.dt) / p_.tolerance;
   };
-  for (int s = 0; s < p_.substeps; ++s) {
-    const Dynamics2 base = dynamics2(q, dq);
-    derivative2(t, dq, base.M, base.N, a);
-    stage(t + 0.5 * h, base, 0.5 * h * a.dq[1], dq + 0.5 * h * a.ddq, b);
-    stage(t + 0.5 * h, base, 0.5 * h * b.dq[1], dq + 0.5 * h * b.ddq, c);
-    stage(t + h, base, h * c.dq[1], dq + h * c.ddq, d);
-    q += h / 6.0 * (a.dq + 2.0 * b.dq + 2.0 * c.dq + d.dq);
-    dq += h / 6.0 * (a.ddq + 2.0 * b.ddq + 2.0 * c.ddq + d.ddq);
-    zs += a.zeta + 2.0 * b.zeta + 2.0 * c.zeta + d.zeta;
-    bs += a.brake + 2.0 * b.brake + 2.0 * c.brake + d.brake;
+  auto accept = [&](double h) {
+    q += dq_step;
+    dq += ddq_step;
+    const double w = h / p_.dt;
+    for (int j = 0; j < tb.stages; ++j) {
+      if (tb.b[j] == 0) continue;
+      zs += (w * tb.b[j]) * k[j].zeta;
+      bs += (w * tb.b[j]) * k[j].brake;
+    }
     for (int i = 0; i < 2; ++i) {
       if (held_[i]) dq[i] = 0.0;  // exact, not merely to integration accuracy
     }
     t += h;
     q_[0] = q[0], q_[1] = q[1], dq_[0] = dq[0], dq_[1] = dq[1];
+    const JointMask held_before = held_;
     update_holds(true);
-    dq = V2(dq_[0], dq_[1]);
-  }
+    const V2 dq_after(dq_[0], dq_[1]);
+    first_valid = tb.fsal && held_ == held_before && dq_after == dq && end.dq == dq;
+    if (first_valid) {
+      base = end;
+      base.q = q;
+      k[0] = k[last];
+    }
+    dq = dq_after;
+  };
+  run_substeps(trial, accept);
   zeta_sum[0] = zs[0], zeta_sum[1] = zs[1];
   brake_sum[0] = bs[0], brake_sum[1] = bs[1];
 }
@@ -390,7 +546,7 @@ void Plant::compute_truth_state() {
     truth_.zeta_bar =
         solve_constrained2(cache_.M, Eigen::Vector2d(truth_.zeta[0], truth_.zeta[1]), {});
   } else {
-    Deriv d = k1_;
+    Deriv d = k_general_[0];
     derivative(truth_.t, q_, dq_, d);
     truth_.ddq = d.ddq;
     Mat M;

@@ -51,14 +51,28 @@ struct BrakeParams {
   double hold_speed = NAN;  // rad/s
 };
 
+// The sub-steps' explicit Runge-Kutta method: classical RK4 at `substeps` equal sub-steps, or
+// Dormand-Prince 5(4) with sub-steps of dt / 2^m chosen by its error estimate against
+// `tolerance`, none finer than dt / substeps (a power of two).
+enum class PlantIntegrator { kUnset, kRk4, kDp5 };
+
 struct PlantParams {
   double dt = NAN;
+  PlantIntegrator integrator = PlantIntegrator::kUnset;
   int substeps = -1;
+  // The adaptive method's local error per sub-step: rad of position, rad/s of velocity times dt.
+  double tolerance = NAN;
   Vec q0, dq0;
   BrakeParams brake;
   SensorParams sensors;
   std::vector<FaultSpec> faults;
   uint64_t seed = 0;
+};
+
+// What the adaptive integrator did: sub-steps taken and taken again at half the length.
+struct IntegratorStats {
+  int64_t substeps = 0;
+  int64_t rejected = 0;
 };
 
 class Plant {
@@ -71,6 +85,7 @@ class Plant {
   [[nodiscard]] const JointSample& sample() const { return sample_; }
   [[nodiscard]] const PlantTruth& truth() const { return truth_; }
   [[nodiscard]] int64_t step_index() const { return k_; }
+  [[nodiscard]] const IntegratorStats& integrator_stats() const { return stats_; }
 
   // Applies `cmd` over [k, k+1] and advances to step k+1. Called every step, no allocation.
   void step(const TorqueCommand& cmd);
@@ -107,8 +122,10 @@ class Plant {
   [[nodiscard]] Dynamics2 dynamics2(const Eigen::Vector2d& q, const Eigen::Vector2d& dq);
   void derivative2(double t, const Eigen::Vector2d& dq, const Eigen::Matrix2d& M,
                    const Eigen::Vector2d& N, Deriv2& out) const;
-  void integrate2(double h, Vec& zeta_sum, Vec& brake_sum);
-  void integrate(double h, Vec& zeta_sum, Vec& brake_sum);
+  void integrate2(Vec& zeta_sum, Vec& brake_sum);
+  void integrate(Vec& zeta_sum, Vec& brake_sum);
+  template <class Trial, class Accept>
+  void run_substeps(Trial&& trial, Accept&& accept);
   void hold_joint(int i);
   void update_holds(bool after_substep);
   void measure(bool first);
@@ -134,8 +151,10 @@ class Plant {
 
   JointSample sample_;
   PlantTruth truth_;
-  // RK4 workspace.
-  Deriv k1_, k2_, k3_, k4_;
+  // The stages of the general path.
+  std::array<Deriv, 7> k_general_;
+  int level_ = 0;  // the adaptive method's sub-steps are dt / 2^level_
+  IntegratorStats stats_;
   bool fast2_ = false;
   const Wam2Model* wam_ = nullptr;  // the true robot, when it is the WAM (fast2_)
   Dynamics2 cache_;

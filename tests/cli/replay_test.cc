@@ -203,7 +203,7 @@ TEST_F(ReplayTest, SettingsThatMadeTheMeasurementsCannotChange) {
   EXPECT_EQ(f.status, 2) << f.output;
   EXPECT_NE(f.output.find("faults (set by " + faults + ":2)"), std::string::npos) << f.output;
   // Several at once: each named. What does nothing offline is let through.
-  const Result two = replay("rec", "x", "--set plant.substeps=8 --set controller.amplitude=0.5");
+  const Result two = replay("rec", "x", "--set plant.substeps=16 --set controller.amplitude=0.5");
   EXPECT_NE(two.output.find("plant.substeps"), std::string::npos) << two.output;
   EXPECT_NE(two.output.find("controller.amplitude"), std::string::npos) << two.output;
   const Result ok = replay("rec", "x", "--set dds.domain=7 --set run.mode=realtime");

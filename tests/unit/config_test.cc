@@ -168,8 +168,9 @@ TEST(ConfigBounds, TheStepIsWithinWhatThePlantAndTheDesignSupport) {
         << e;
   }
   expect_rejected({"run.dt_s=1e-9"}, "expected a value in [1e-05, 0.01]");
-  // The bounds themselves are fine; at 100 Hz the plant needs more RK4 sub-steps for its
-  // friction (0.01 / 4 s against 3239 1/s is 8.1; 13 sub-steps make it 2.5).
+  // The bounds themselves are fine; at 100 Hz the plant needs finer sub-steps for its friction
+  // (0.01 / 4 s against 3239 1/s is 8.1; DP5 needs at most 2.97, so 16 sub-steps, a power of
+  // two; RK4 2.5, so 13).
   ConfigBuilder fast;
   fast.set("run.dt_s=1e-5");
   fast.set("run.duration_s=1");
@@ -180,7 +181,17 @@ TEST(ConfigBounds, TheStepIsWithinWhatThePlantAndTheDesignSupport) {
   EXPECT_NO_THROW((void)fast.build());
   ConfigBuilder slow;
   slow.set("run.dt_s=0.01");
-  EXPECT_NE(error_of([&] { (void)slow.build(); }).find("expected substeps >= 13"), std::string::npos);
+  EXPECT_NE(error_of([&] { (void)slow.build(); }).find("expected substeps >= 16"), std::string::npos);
+  slow.set("plant.substeps=13");
+  EXPECT_NE(error_of([&] { (void)slow.build(); })
+                .find("plant.substeps: DP5 halves its sub-step: expected a power of two, got 13"),
+            std::string::npos);
+  slow.set("plant.substeps=16");
+  EXPECT_NO_THROW((void)slow.build());
+  slow.set("plant.integrator=RK4");
+  slow.set("plant.substeps=12");
+  EXPECT_NE(error_of([&] { (void)slow.build(); }).find("RK4 needs at most 2.5: expected substeps >= 13"),
+            std::string::npos);
   slow.set("plant.substeps=13");
   EXPECT_NO_THROW((void)slow.build());
 }
@@ -251,20 +262,36 @@ TEST(ConfigBounds, SensorNoiseStaysFinite) {
   EXPECT_DOUBLE_EQ(p.plant.sensors.noise_std[0], 1e-7 * 0.5 * count);
 }
 
-TEST(ConfigBounds, TheRk4SubStepMustResolveFrictionAndBrake) {
-  // f_s / v_s = 1.5 / 1e-5 N*m*s/rad on an inertia of ~0.18 kg*m^2: one 0.25 ms sub-step is far
-  // beyond RK4's stability interval; the message says how many sub-steps it would take.
+TEST(ConfigBounds, TheFinestSubStepMustResolveFrictionAndBrake) {
+  // f_s / v_s = 1.5 / 1e-5 N*m*s/rad on an inertia of ~0.18 kg*m^2: a 0.125 ms sub-step is far
+  // beyond either method's stability interval; the message says how many sub-steps it would take.
   const std::string e = build_error({"plant.coulomb_smoothing=1e-5"});
-  EXPECT_NE(e.find("plant.substeps: an RK4 sub-step of run.dt_s / substeps = 0.00025 s"),
+  EXPECT_NE(e.find("plant.substeps: the finest sub-step of run.dt_s / substeps = 0.000125 s"),
             std::string::npos)
       << e;
-  EXPECT_NE(e.find("expected substeps >= "), std::string::npos) << e;
+  // 425220 1/s: 1e-3 / 2.97 * 425220 = 143 sub-steps, the next power of two 256.
+  EXPECT_NE(e.find("DP5 needs at most 2.97: expected substeps >= 256"), std::string::npos) << e;
   ConfigBuilder b;
   b.set("plant.coulomb_smoothing=1e-5");
-  b.set("plant.substeps=1000");
+  b.set("plant.substeps=256");
   EXPECT_NO_THROW((void)b.build());
-  // The defaults: 952 1/s over 0.178 kg*m^2 at 0.25 ms is 1.3, within 2.5.
+  // RK4 at 128: 1e-3 / 2.5 * 425220 = 171.
+  b.set("plant.integrator=RK4");
+  b.set("plant.substeps=128");
+  EXPECT_NE(error_of([&] { (void)b.build(); }).find("RK4 needs at most 2.5: expected substeps >= 171"),
+            std::string::npos);
+  b.set("plant.substeps=171");
+  EXPECT_NO_THROW((void)b.build());
+  // The defaults: 952 1/s over 0.178 kg*m^2 at 0.125 ms is 0.67, within 2.97.
   EXPECT_NO_THROW((void)default_params());
+}
+
+TEST(ConfigBounds, ThePlantNamesItsIntegrator) {
+  expect_rejected({"plant.integrator=INTEGRATOR_UNSPECIFIED"},
+                  "plant.integrator: expected one of RK4, DP5");
+  EXPECT_NE(error_of([] { ConfigBuilder().set("plant.integrator=EULER"); })
+                .find("Unknown enumeration value of \"EULER\" for field \"integrator\""),
+            std::string::npos);
 }
 
 TEST(ConfigBounds, TheEstimatorsExplicitEulerIsStable) {

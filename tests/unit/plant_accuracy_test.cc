@@ -53,11 +53,13 @@ std::vector<TorqueCommand> commands_of(const SystemParams& p) {
 
 struct Errors {
   double q = 0, dq = 0, torque = 0;
+  IntegratorStats stats;  // of the plant as configured
 };
 
 Errors replay(const SystemParams& p, const std::vector<TorqueCommand>& cmds) {
   Plant plant(make_plant_robot(p), p.plant);
   PlantParams fine_params = p.plant;
+  fine_params.integrator = PlantIntegrator::kRk4;
   fine_params.substeps = kReferenceSubsteps;
   Plant fine(make_plant_robot(p), fine_params);
   Errors e;
@@ -71,6 +73,7 @@ Errors replay(const SystemParams& p, const std::vector<TorqueCommand>& cmds) {
     e.torque = std::max({e.torque, (a.zeta - b.zeta).cwiseAbs().maxCoeff(),
                          (a.brake_torque - b.brake_torque).cwiseAbs().maxCoeff()});
   }
+  e.stats = plant.integrator_stats();
   return e;
 }
 
@@ -81,8 +84,11 @@ TEST(PlantAccuracy, EveryScenarioStaysWithinTheBoundOfTheFineStepReference) {
     const SystemParams p = scenario(name);
     ASSERT_LT(p.plant.substeps, kReferenceSubsteps);
     const Errors e = replay(p, commands_of(p));
-    std::printf("%-20s max |q - q_ref| %.3g rad, |dq - dq_ref| %.3g rad/s, torque %.3g N*m\n",
-                name.c_str(), e.q, e.dq, e.torque);
+    std::printf("%-20s max |q - q_ref| %.3g rad, |dq - dq_ref| %.3g rad/s, torque %.3g N*m; "
+                "%.3f sub-steps a step, %.3f taken again\n",
+                name.c_str(), e.q, e.dq, e.torque,
+                static_cast<double>(e.stats.substeps) / static_cast<double>(p.steps),
+                static_cast<double>(e.stats.rejected) / static_cast<double>(p.steps));
     EXPECT_LE(e.q, bound.q);
     EXPECT_LE(e.dq, bound.dq);
     EXPECT_LE(e.torque, bound.torque);
