@@ -331,6 +331,7 @@ void Plant::run_substeps(Trial&& trial, Accept&& accept) {
       trial(h);
       accept(h);
     }
+    stats_.substeps += p_.substeps;
     return;
   }
   const int finest = p_.substeps;

@@ -1,16 +1,20 @@
 // The plant's integrator against a fine-step reference: the scenarios' own command sequences
 // (recorded from a closed-loop run, faults, brakes and power cuts included) replayed open loop
 // into the plant as configured and into the same plant integrated by RK4 at 1/100 of the control
-// step (dt / 100 = 10 us, 25 times finer than the configured sub-step), whose own error is
-// ~(1/25)^4 of the configured one. The bound, over every step of each scenario (the errors
-// measured with RK4 at 4 sub-steps, 2 vCPU EPYC, are in the comments):
-//   without brakes (the seed's scenarios, a lock): position 5e-9 rad (measured 6.6e-10), a
-//     7000th of one encoder count 2 pi / (4096 * 42) = 3.7e-5 rad; velocity 1e-6 rad/s
-//     (1.5e-7); the step-averaged fault torque 1e-5 N*m (2e-7, at the lock's impulse);
-//   with brakes (accommodation): a brake holds its joint at the end of the first sub-step that
+// step (dt / 100 = 10 us), whose own error is ~(10 us / 250 us)^4 = 3e-6 of RK4 at 4 sub-steps'.
+// The bounds, over every step of each scenario, with the errors measured on 2 vCPU EPYC in the
+// comments:
+//   - as configured (DP5, sub-steps of dt / 2^m down to dt / 8 chosen by its error estimate at
+//     1e-12 rad): without brakes (the seed's scenarios, a lock) position 2e-10 rad (measured
+//     2.5e-11, a millionth of one encoder count 2 pi / (4096 * 42) = 3.7e-5 rad), velocity 5e-9
+//     rad/s (3.4e-10), the step-averaged fault torque 5e-7 N*m (5.6e-8, at the lock's impulse);
+//     with brakes (accommodation) a brake holds its joint at the end of the first sub-step that
 //     finds it slower than hold_speed, so the hold comes up to one sub-step apart from the
-//     reference's: position 1e-6 rad (3.3e-7), velocity 3e-6 rad/s (7.5e-7), the step-averaged
-//     brake torque of that step 0.05 N*m (0.016).
+//     reference's: position 5e-7 rad (1.2e-7), velocity 1e-7 rad/s (1.6e-8), the step-averaged
+//     brake torque of that step 0.02 N*m (0.0038).
+//   - RK4 at 4 sub-steps (plant.integrator RK4, the integrator before DP5): position 5e-9 rad
+//     (6.6e-10), velocity 1e-6 rad/s (1.5e-7), fault torque 1e-5 N*m (2e-7); with brakes 1e-6 rad
+//     (3.3e-7), 3e-6 rad/s (7.5e-7), 0.05 N*m (0.0165).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -31,7 +35,12 @@ struct Bound {
   const char* scenario;
   double q, dq, torque;  // rad, rad/s, N*m
 };
-constexpr Bound kBounds[] = {
+constexpr Bound kDp5Bounds[] = {
+    {"fault_free", 2e-10, 5e-9, 5e-7},    {"paper_free_swinging", 2e-10, 5e-9, 5e-7},
+    {"paper_ramp", 2e-10, 5e-9, 5e-7},    {"paper_saturated", 2e-10, 5e-9, 5e-7},
+    {"locked_joint", 2e-10, 5e-9, 5e-7},  {"accommodation", 5e-7, 1e-7, 0.02},
+};
+constexpr Bound kRk4Bounds[] = {
     {"fault_free", 5e-9, 1e-6, 1e-5},    {"paper_free_swinging", 5e-9, 1e-6, 1e-5},
     {"paper_ramp", 5e-9, 1e-6, 1e-5},    {"paper_saturated", 5e-9, 1e-6, 1e-5},
     {"locked_joint", 5e-9, 1e-6, 1e-5},  {"accommodation", 1e-6, 3e-6, 0.05},
@@ -77,11 +86,16 @@ Errors replay(const SystemParams& p, const std::vector<TorqueCommand>& cmds) {
   return e;
 }
 
-TEST(PlantAccuracy, EveryScenarioStaysWithinTheBoundOfTheFineStepReference) {
-  for (const Bound& bound : kBounds) {
+void expect_within(const Bound (&bounds)[6], PlantIntegrator integrator, int substeps) {
+  for (const Bound& bound : bounds) {
     const std::string name = bound.scenario;
     SCOPED_TRACE(name);
-    const SystemParams p = scenario(name);
+    SystemParams p = scenario(name);
+    if (substeps > 0) {
+      p.plant.integrator = integrator;
+      p.plant.substeps = substeps;
+    }
+    ASSERT_EQ(p.plant.integrator, integrator);
     ASSERT_LT(p.plant.substeps, kReferenceSubsteps);
     const Errors e = replay(p, commands_of(p));
     std::printf("%-20s max |q - q_ref| %.3g rad, |dq - dq_ref| %.3g rad/s, torque %.3g N*m; "
@@ -93,6 +107,14 @@ TEST(PlantAccuracy, EveryScenarioStaysWithinTheBoundOfTheFineStepReference) {
     EXPECT_LE(e.dq, bound.dq);
     EXPECT_LE(e.torque, bound.torque);
   }
+}
+
+TEST(PlantAccuracy, AsConfiguredEveryScenarioStaysWithinTheBoundOfTheFineStepReference) {
+  expect_within(kDp5Bounds, PlantIntegrator::kDp5, 0);
+}
+
+TEST(PlantAccuracy, Rk4AtFourSubStepsStaysWithinItsBound) {
+  expect_within(kRk4Bounds, PlantIntegrator::kRk4, 4);
 }
 
 }  // namespace
