@@ -378,9 +378,10 @@ void check_across_fields(Checker& k, const Config& c, int n) {
 }
 
 // "1", "2,3": CPU numbers 0 to 1023, comma-separated, each once; "" = none (any CPU).
+// "1", "2,3"; "" or "any": any CPU (the empty list).
 bool parse_cpu_list(const std::string& text, std::vector<int>& out) {
   out.clear();
-  if (text.empty()) return true;
+  if (text.empty() || text == "any") return true;
   std::stringstream in(text);
   for (std::string item; std::getline(in, item, ',');) {
     if (item.empty() || item.size() > 4 || item.find_first_not_of("0123456789") != std::string::npos) return false;
@@ -419,10 +420,17 @@ SystemParams ConfigBuilder::build() const {
             "unknown policy '" + rt.policy() + "' (expected: fifo, other)");
   std::vector<int> cpus;
   k.require(parse_cpu_list(rt.cpus(), cpus), "realtime.cpus",
-            "expected CPU numbers 0 to 1023, comma-separated (e.g. \"1\" or \"2,3\"), got '" + rt.cpus() + "'");
+            "expected CPU numbers 0 to 1023, comma-separated (e.g. \"1\" or \"2,3\"), or \"any\", got '" + rt.cpus() + "'");
+  std::vector<int> watch_cpus;
+  k.require(parse_cpu_list(rt.watch_cpus(), watch_cpus), "realtime.watch_cpus",
+            "expected CPU numbers 0 to 1023, comma-separated (e.g. \"0\" or \"2,3\"), or \"any\", got '" +
+                rt.watch_cpus() + "'");
   k.require(rt.loop_priority() >= rt.priority(), "realtime.loop_priority",
             "must be at least realtime.priority (" + std::to_string(rt.priority()) + "), got " +
                 std::to_string(rt.loop_priority()));
+  k.require(rt.watch_priority() <= rt.priority(), "realtime.watch_priority",
+            "must be at most realtime.priority (" + std::to_string(rt.priority()) + "), got " +
+                std::to_string(rt.watch_priority()));
   k.done();
 
   SystemParams s;
@@ -598,7 +606,9 @@ SystemParams ConfigBuilder::build() const {
   s.realtime.lock_on_fault = rt.lock_on_fault();
   s.realtime.thread_stack_kib = rt.thread_stack_kib();
   s.realtime.loop_priority = rt.loop_priority();
+  s.realtime.watch_priority = rt.watch_priority();
   s.realtime.cpus = cpus;
+  s.realtime.watch_cpus = watch_cpus;
   if (const std::string unset = unset_params(s); !unset.empty()) {
     throw std::logic_error("configuration: build() left unset: " + unset);
   }
@@ -743,6 +753,7 @@ std::string unset_params(const SystemParams& p) {
   count("realtime.priority", p.realtime.priority);
   count("realtime.thread_stack_kib", p.realtime.thread_stack_kib);
   count("realtime.loop_priority", p.realtime.loop_priority);
+  count("realtime.watch_priority", p.realtime.watch_priority);
   return out;
 }
 

@@ -49,7 +49,9 @@ struct RealtimeParams {
   bool lock_on_fault = false;  // MCL_ONFAULT
   int thread_stack_kib = -1;   // applied with lock_memory
   int loop_priority = -1;      // the plant's loop thread, with fifo
-  std::vector<int> cpus;  // empty: any
+  int watch_priority = -1;     // the detector, identifier, supervisor and recorder, with fifo
+  std::vector<int> cpus;        // the plant's and the controller's; empty: any
+  std::vector<int> watch_cpus;  // the other services'; empty: any
 };
 
 struct SystemParams {

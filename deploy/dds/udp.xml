@@ -164,12 +164,18 @@
         <heartbeatResponseDelay><sec>0</sec><nanosec>0</nanosec></heartbeatResponseDelay>
       </times>
     </data_reader>
-    <!-- Heartbeats on rfdi/health, one instance per service: best-effort and volatile. A beat
+    <!-- Heartbeats on rfdi/health, one instance per service, volatile. Read best-effort: a beat
          is superseded by the next one 10 ms later, so resending a lost one is worthless; and a
          reliable keyed writer whose readers fell behind answered their NACKs with GAPs of
          hundreds of replaced samples, which Fast DDS 2.9 processes one sequence number at a
          time: a reader's receive thread (the plant's, in one long lockstep run) was kept busy
-         for seconds. A late joiner sees every service within one heartbeat period. -->
+         for seconds. Written by a reliable writer all the same: Fast DDS 2.9.1 sends a
+         best-effort writer's samples to a reader on the same host over both shared memory and
+         UDP (it gives only reliable writers the filter that keeps the cheapest locator), and a
+         reliable writer with best-effort readers sends no repair, acknowledgement or periodic
+         heartbeat; its piggy-backed heartbeat is off. That took the realtime system's CPU per
+         step down by a tenth (README "CPU per step"). A late joiner sees every service within
+         one heartbeat period. -->
     <data_writer profile_name="health_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
@@ -181,7 +187,8 @@
         </resourceLimitsQos>
       </topic>
       <qos>
-        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <disable_heartbeat_piggyback>true</disable_heartbeat_piggyback>
         <durability><kind>VOLATILE</kind></durability>
         <data_sharing><kind>OFF</kind></data_sharing>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>

@@ -131,12 +131,18 @@ int service_main(int argc, char** argv, const std::string& name,
     std::cerr << "rfdi-" << name << ": " << e.what() << "\n";
     return 2;
   }
-  // Realtime: every service scheduled as realtime { } says, one policy and priority for all,
-  // before any thread of theirs (Fast DDS's included) exists. All of them, not only the loop's
-  // plant and controller: a thread at SCHED_FIFO that waits on a Fast DDS shared-memory port
-  // lock held by a normal-class one can keep it from running to release it.
+  // Realtime: every service scheduled as realtime { } says, before any thread of theirs (Fast
+  // DDS's included) exists: the loop's plant and controller at `priority`, the services that watch
+  // them at `watch_priority`. All of them at SCHED_FIFO, not only the loop's pair: a thread at
+  // SCHED_FIFO that waits on a Fast DDS shared-memory port lock held by a normal-class one can
+  // keep it from running to release it.
   if (p.mode == RunMode::kRealtime) {
-    const RealtimeOutcome rt = apply_realtime(p.realtime);
+    RealtimeParams rp = p.realtime;
+    if (name != "plant" && name != "controller") {
+      rp.priority = rp.watch_priority;
+      rp.cpus = rp.watch_cpus;
+    }
+    const RealtimeOutcome rt = apply_realtime(rp);
     for (const auto& r : rt.refused) log->warn("realtime: not permitted: {}", r);
     log->info("realtime scheduling: {}", rt.describe());
   }

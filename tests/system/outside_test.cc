@@ -376,8 +376,8 @@ TEST_F(Outside, TsharkSeesEveryTopicWithItsType) {
   ASSERT_TRUE(wait_for_log(dir_ + "/dumpcap.out", "Capturing on", 30s)) << slurp(dir_ + "/dumpcap.out");
   // UDP only (deploy/dds/udp-local.xml): with the default profile the services, all offering
   // shared memory, announce their endpoints to one another through it. Measured: a capture of a
-  // default-profile run holds the participants' announcements (multicast) and the best-effort
-  // heartbeats' samples, and not one topic or type name in its discovery traffic.
+  // default-profile run holds the participants' announcements (multicast), and not one topic or
+  // type name in its discovery traffic.
   ASSERT_EQ(wait_for(start_run({"--duration", "1", "--profile", "deploy/dds/udp-local.xml"}, dir_ + "/run.json"), 120s), 0)
       << slurp(dir_ + "/run.out");
   kill(capture, SIGINT);

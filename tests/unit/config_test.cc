@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <functional>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -492,6 +494,47 @@ TEST(ConfigSchema, EnumsMapToTheCoreByExplicitTablesOverAllTheirValues) {
   EXPECT_EQ(p.supervisor.rules[static_cast<int>(FaultClass::kSaturated)].severity, Severity::kWarning);
   EXPECT_EQ(p.supervisor.rules[static_cast<int>(FaultClass::kLocked)].action,
             Action::kContinueHealthy);
+}
+
+// The systemd units schedule each service as the configuration's realtime { } does, so that the
+// process starts under what it will set for itself, and may set it (LimitRTPRIO).
+std::map<std::string, std::string> unit_settings(const std::string& service) {
+  std::ifstream f("deploy/systemd/rfdi-" + service + ".service");
+  EXPECT_TRUE(f.good()) << service;
+  std::map<std::string, std::string> out;
+  std::string line;
+  while (std::getline(f, line)) {
+    const size_t eq = line.find('=');
+    if (line.empty() || line[0] == '#' || eq == std::string::npos) continue;
+    out[line.substr(0, eq)] = line.substr(eq + 1);
+  }
+  return out;
+}
+
+std::string cpu_list(const std::vector<int>& cpus) {
+  std::string s;
+  for (const int c : cpus) s += (s.empty() ? "" : ",") + std::to_string(c);
+  return s;
+}
+
+TEST(SystemdUnits, ScheduleEachServiceAsTheConfigurationDoes) {
+  const RealtimeParams rt = default_params().realtime;
+  for (const std::string service : {"plant", "controller"}) {
+    SCOPED_TRACE(service);
+    auto u = unit_settings(service);
+    EXPECT_EQ(u["CPUSchedulingPolicy"], "fifo");
+    EXPECT_EQ(u["CPUSchedulingPriority"], std::to_string(rt.priority));
+    EXPECT_EQ(u["CPUAffinity"], cpu_list(rt.cpus));
+    EXPECT_GE(std::stoi(u["LimitRTPRIO"]), service == "plant" ? rt.loop_priority : rt.priority);
+    EXPECT_EQ(u["LimitMEMLOCK"], "infinity");
+  }
+  for (const std::string service : {"detector", "identifier", "supervisor", "recorder"}) {
+    SCOPED_TRACE(service);
+    auto u = unit_settings(service);
+    EXPECT_EQ(u["CPUAffinity"], cpu_list(rt.watch_cpus));
+    EXPECT_GE(std::stoi(u["LimitRTPRIO"]), rt.watch_priority);
+    EXPECT_EQ(u["LimitMEMLOCK"], "infinity");
+  }
 }
 
 }  // namespace

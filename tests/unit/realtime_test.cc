@@ -68,7 +68,7 @@ bool may_use_fifo() {
   return WIFEXITED(st) && WEXITSTATUS(st) == 0;
 }
 
-TEST(Realtime, TheDefaultsAskForFifo80AndLockedMemory) {
+TEST(Realtime, TheDefaultsAskForFifo80And70PinnedAndLockedMemory) {
   const rfdi::RealtimeParams p = rfdi::default_params().realtime;
   EXPECT_TRUE(p.fifo);
   EXPECT_EQ(p.priority, 80);
@@ -76,15 +76,20 @@ TEST(Realtime, TheDefaultsAskForFifo80AndLockedMemory) {
   EXPECT_TRUE(p.lock_on_fault);
   EXPECT_EQ(p.thread_stack_kib, 256);
   EXPECT_EQ(p.loop_priority, 81);
-  EXPECT_TRUE(p.cpus.empty());
+  EXPECT_EQ(p.watch_priority, 70);
+  EXPECT_EQ(p.cpus, (std::vector<int>{1}));
+  EXPECT_EQ(p.watch_cpus, (std::vector<int>{0}));
   rfdi::ConfigBuilder b;
   b.set("realtime.policy=fifo");
   b.set("realtime.cpus=1,3");
+  b.set("realtime.watch_cpus=any");
   const rfdi::RealtimeParams q = b.build().realtime;
   EXPECT_TRUE(q.fifo);
   EXPECT_EQ(q.cpus, (std::vector<int>{1, 3}));
-  for (const char* bad : {"realtime.loop_priority=79", "realtime.policy=rr", "realtime.cpus=1,", "realtime.cpus=1,1", "realtime.cpus=1024",
-                          "realtime.cpus=a"}) {
+  EXPECT_TRUE(q.watch_cpus.empty());
+  for (const char* bad : {"realtime.loop_priority=79", "realtime.watch_priority=81", "realtime.policy=rr",
+                          "realtime.cpus=1,", "realtime.cpus=1,1", "realtime.cpus=1024", "realtime.cpus=a",
+                          "realtime.watch_cpus=0,x"}) {
     rfdi::ConfigBuilder c;
     c.set(bad);
     EXPECT_THROW((void)c.build(), rfdi::ConfigError) << bad;
