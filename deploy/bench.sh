@@ -40,10 +40,13 @@ echo "== lockstep, whole system, ${LOCK_S} s scenario"
   --report "$OUT/lockstep.json" 2> "$OUT/lockstep.err" || { cat "$OUT/lockstep.err"; exit 1; }
 RT_S=$((QUICK ? 15 : 60))
 echo "== the machine's own floor for a 1 kHz loop, no DDS, ${RT_S} s each"
-# At SCHED_FIFO 80 with memory locked (what realtime { } of the defaults gives every service)
-# and in the normal class (what the second realtime run below, policy "other", gives them).
-"$BUILD/bench/rfdi_timer_floor" --seconds "$RT_S" --fifo 80 --lock-memory | tee "$OUT/floor.txt"
-"$BUILD/bench/rfdi_timer_floor" --seconds "$RT_S" | tee "$OUT/floor_normal.txt"
+# At SCHED_FIFO 80 with memory locked (what realtime { } of the defaults gives the loop's plant
+# and controller) and in the normal class (what the second realtime run below, policy "other",
+# gives them), on the loop's CPU (realtime { cpus }: 1) where the machine has one.
+PIN=()
+[[ $(nproc) -ge 2 ]] && PIN=(taskset -c 1)
+"${PIN[@]}" "$BUILD/bench/rfdi_timer_floor" --seconds "$RT_S" --fifo 80 --lock-memory | tee "$OUT/floor.txt"
+"${PIN[@]}" "$BUILD/bench/rfdi_timer_floor" --seconds "$RT_S" | tee "$OUT/floor_normal.txt"
 
 # rfdi run in the background, each service's memory read from /proc half-way through (RSS, and
 # PSS: shared pages divided among the processes that map them).
