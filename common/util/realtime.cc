@@ -88,7 +88,7 @@ RealtimeOutcome apply_realtime(const RealtimeParams& p) {
     }
 #endif
   }
-  prefault_stack();
+  if (p.lock_memory || p.fifo) prefault_stack();
   if (p.fifo) {
     sched_param sp{};
     sp.sched_priority = p.priority;

@@ -135,16 +135,24 @@ int service_main(int argc, char** argv, const std::string& name,
   // DDS's included) exists: the loop's plant and controller at `priority`, the services that watch
   // them at `watch_priority`. All of them at SCHED_FIFO, not only the loop's pair: a thread at
   // SCHED_FIFO that waits on a Fast DDS shared-memory port lock held by a normal-class one can
-  // keep it from running to release it.
-  if (p.mode == RunMode::kRealtime) {
+  // keep it from running to release it. Lockstep: only the CPUs (the pair's chain on one CPU, the
+  // watchers on another; README "CPU per step").
+  {
     RealtimeParams rp = p.realtime;
     if (name != "plant" && name != "controller") {
       rp.priority = rp.watch_priority;
       rp.cpus = rp.watch_cpus;
     }
-    const RealtimeOutcome rt = apply_realtime(rp);
-    for (const auto& r : rt.refused) log->warn("realtime: not permitted: {}", r);
-    log->info("realtime scheduling: {}", rt.describe());
+    if (p.mode != RunMode::kRealtime) {
+      rp.fifo = false;
+      rp.lock_memory = false;
+    }
+    if (p.mode == RunMode::kRealtime || !rp.cpus.empty()) {
+      const RealtimeOutcome rt = apply_realtime(rp);
+      for (const auto& r : rt.refused) log->warn("realtime: not permitted: {}", r);
+      log->info("{} scheduling: {}", p.mode == RunMode::kRealtime ? "realtime" : "lockstep",
+                rt.describe());
+    }
   }
   std::unique_ptr<Service> svc;
   try {
