@@ -114,7 +114,7 @@ sat = core("BM_FullStep_PaperSaturated")["items_per_second"]
 row("in-process full step, fault-free / saturated scenario", f"{ff / 1e3:,.0f}k / {sat / 1e3:,.0f}k steps/s",
     ">= 1,000k / >= 750k", ff >= 1e6 and sat >= 7.5e5)
 plant = cpu_ns(core("BM_Plant")) / 1e3
-row("plant step (RK4 substeps)", f"{plant:.2f} us", "<= 0.8 us", plant <= 0.8)
+row("plant step (its integrator's sub-steps)", f"{plant:.2f} us", "<= 0.8 us", plant <= 0.8)
 cls = ns_per_item(core("BM_ClassifierPerStep"))
 row("classifier per step, amortised (add + evaluate every 50 steps)", f"{cls / 1e3:.2f} us", "<= 0.2 us",
     cls <= 200)
