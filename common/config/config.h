@@ -105,6 +105,7 @@ inline constexpr size_t kMaxStringBytes = 4096;
 [[nodiscard]] Action core_action(config::Action a);
 [[nodiscard]] Severity core_severity(config::Severity s);
 [[nodiscard]] IdentifierMethod core_identifier_method(config::IdentifierMethod m);
+[[nodiscard]] PlantIntegrator core_plant_integrator(config::PlantIntegrator m);
 // true: the observer runs from the first sample (ALWAYS); false: from the detection.
 [[nodiscard]] bool core_identifier_always_on(config::IdentifierStart s);
 

@@ -257,14 +257,19 @@ void check_across_fields(Checker& k, const Config& c, int n) {
       if (h * lambda > max_step) {
         double need = std::ceil(dt * lambda / max_step);
         if (dp5) need = std::exp2(std::ceil(std::log2(need)));
+        // Beyond the field's bound (1000; 512 for DP5) no sub-step count will do.
+        const double most = dp5 ? 512 : 1000;
         k.fail("plant.substeps",
                std::string("the finest sub-step of run.dt_s / substeps = ") + str(h) +
                    " s against the stiffest rate of the plant's brake and friction, " +
                    str(lambda) +
                    " 1/s (brake.damping + f_d + f_s / coulomb_smoothing over the inertia), is " +
                    str(h * lambda) + "; " + (dp5 ? "DP5" : "RK4") + " needs at most " +
-                   str(max_step) + ": expected substeps >= " + str(need) +
-                   " (or a wider plant.coulomb_smoothing, less plant.brake.damping)");
+                   str(max_step) +
+                   (need <= most ? ": expected substeps >= " + str(need) + " (or"
+                                 : ": more sub-steps than plant.substeps allows (" +
+                                       str(most) + "); expected") +
+                   " a wider plant.coulomb_smoothing, less plant.brake.damping)");
       }
     } else {
       k.fail("plant.mismatch", "the true plant's M(q) is not positive definite: need "
@@ -463,7 +468,7 @@ SystemParams ConfigBuilder::build() const {
 
   PlantParams& pp = s.plant;
   pp.dt = s.dt;
-  pp.integrator = pl.integrator() == config::RK4 ? PlantIntegrator::kRk4 : PlantIntegrator::kDp5;
+  pp.integrator = core_plant_integrator(pl.integrator());
   pp.substeps = pl.substeps();
   pp.tolerance = pl.tolerance();
   pp.q0 = to_vec(pl.q0());
@@ -847,6 +852,10 @@ constexpr std::array<std::pair<config::IdentifierMethod, IdentifierMethod>, 2> k
     {config::SEED_OBSERVER, IdentifierMethod::kSeedObserver},
     {config::MOMENTUM_OBSERVER, IdentifierMethod::kMomentumObserver},
 }};
+constexpr std::array<std::pair<config::PlantIntegrator, PlantIntegrator>, 2> kIntegratorTable{{
+    {config::RK4, PlantIntegrator::kRk4},
+    {config::DP5, PlantIntegrator::kDp5},
+}};
 constexpr std::array<std::pair<config::IdentifierStart, bool>, 2> kStartTable{{
     {config::AT_DETECTION, false},
     {config::ALWAYS, true},
@@ -866,6 +875,9 @@ Severity core_severity(config::Severity s) {
 }
 IdentifierMethod core_identifier_method(config::IdentifierMethod m) {
   return lookup(kMethodTable, m, config::IdentifierMethod_descriptor());
+}
+PlantIntegrator core_plant_integrator(config::PlantIntegrator m) {
+  return lookup(kIntegratorTable, m, config::PlantIntegrator_descriptor());
 }
 bool core_identifier_always_on(config::IdentifierStart s) {
   return lookup(kStartTable, s, config::IdentifierStart_descriptor());

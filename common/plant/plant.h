@@ -1,7 +1,7 @@
 // The simulated robot: true dynamics, actuator faults, brakes and sensors (README "How it works").
 //
-// Integrates M q'' + N(q, q') = tau_act + tau_brake with RK4 sub-steps inside each control step,
-// the command held constant over the step. The true robot is its own RobotModel (it may differ
+// Integrates M q'' + N(q, q') = tau_act + tau_brake with Runge-Kutta sub-steps inside each control
+// step (PlantIntegrator below), the command held constant over the step. The true robot is its own RobotModel (it may differ
 // from the estimators' model and uses smooth Coulomb friction). Time is an argument: the plant
 // never reads a clock; step k is at t = k * dt.
 //
@@ -21,7 +21,9 @@
 // in counts, velocity by backward difference filtered by a 2nd-order Butterworth low-pass; or
 // `ideal`: the exact true state. All randomness comes from one seeded generator.
 //
-// step() allocates nothing; construction throws std::invalid_argument on bad parameters.
+// step() allocates nothing for the two-joint WAM (its fast path); the general path, for other
+// robot models, allocates its temporaries. Construction throws std::invalid_argument on bad
+// parameters.
 #pragma once
 
 #include <cmath>
@@ -106,8 +108,8 @@ class Plant {
   void actuator_torque(double t, Vec& tau_act) const;
   [[nodiscard]] double actuator_torque(double t, int i) const;
   [[nodiscard]] double brake_torque(int i, double dq_i) const;
-  // The two-joint fast path (the WAM of eq. 26, Wam2Model::dynamics2_trig): the same RK4 with
-  // fixed-size 2x2 algebra and the constrained mass matrix solved in closed form. Chosen at
+  // The two-joint fast path (the WAM of eq. 26, Wam2Model::dynamics2_trig): the same integrator
+  // with fixed-size 2x2 algebra and the constrained mass matrix solved in closed form. Chosen at
   // construction.
   struct Deriv2 {
     Eigen::Vector2d dq, ddq, zeta, brake;

@@ -149,9 +149,9 @@ int service_main(int argc, char** argv, const std::string& name,
     }
     if (p.mode == RunMode::kRealtime || !rp.cpus.empty()) {
       const RealtimeOutcome rt = apply_realtime(rp);
-      for (const auto& r : rt.refused) log->warn("realtime: not permitted: {}", r);
-      log->info("{} scheduling: {}", p.mode == RunMode::kRealtime ? "realtime" : "lockstep",
-                rt.describe());
+      const char* mode = p.mode == RunMode::kRealtime ? "realtime" : "lockstep";
+      for (const auto& r : rt.refused) log->warn("{}: not permitted: {}", mode, r);
+      log->info("{} scheduling: {}", mode, rt.describe());
     }
   }
   std::unique_ptr<Service> svc;

@@ -485,6 +485,9 @@ TEST(ConfigSchema, EnumsMapToTheCoreByExplicitTablesOverAllTheirValues) {
   expect_table<config::IdentifierMethod>(
       config::IdentifierMethod_descriptor(), core_identifier_method,
       [](IdentifierMethod m) { return std::string(identifier_method_name(m)); }, "");
+  expect_table<config::PlantIntegrator>(
+      config::PlantIntegrator_descriptor(), core_plant_integrator,
+      [](PlantIntegrator m) { return std::string(m == PlantIntegrator::kRk4 ? "rk4" : "dp5"); }, "");
   expect_table<config::IdentifierStart>(
       config::IdentifierStart_descriptor(), core_identifier_always_on,
       [](bool on) { return std::string(on ? "always" : "at_detection"); }, "");
@@ -497,7 +500,8 @@ TEST(ConfigSchema, EnumsMapToTheCoreByExplicitTablesOverAllTheirValues) {
 }
 
 // The systemd units schedule each service as the configuration's realtime { } does, so that the
-// process starts under what it will set for itself, and may set it (LimitRTPRIO).
+// process starts under what it will set for itself, and may set it (LimitRTPRIO). The CPUs they
+// leave to the service: a CPUAffinity= the host cannot give keeps a unit from starting.
 std::map<std::string, std::string> unit_settings(const std::string& service) {
   std::ifstream f("deploy/systemd/rfdi-" + service + ".service");
   EXPECT_TRUE(f.good()) << service;
@@ -511,12 +515,6 @@ std::map<std::string, std::string> unit_settings(const std::string& service) {
   return out;
 }
 
-std::string cpu_list(const std::vector<int>& cpus) {
-  std::string s;
-  for (const int c : cpus) s += (s.empty() ? "" : ",") + std::to_string(c);
-  return s;
-}
-
 TEST(SystemdUnits, ScheduleEachServiceAsTheConfigurationDoes) {
   const RealtimeParams rt = default_params().realtime;
   for (const std::string service : {"plant", "controller"}) {
@@ -524,14 +522,14 @@ TEST(SystemdUnits, ScheduleEachServiceAsTheConfigurationDoes) {
     auto u = unit_settings(service);
     EXPECT_EQ(u["CPUSchedulingPolicy"], "fifo");
     EXPECT_EQ(u["CPUSchedulingPriority"], std::to_string(rt.priority));
-    EXPECT_EQ(u["CPUAffinity"], cpu_list(rt.cpus));
+    EXPECT_EQ(u.count("CPUAffinity"), 0u) << "the service pins itself (realtime { cpus })";
     EXPECT_GE(std::stoi(u["LimitRTPRIO"]), service == "plant" ? rt.loop_priority : rt.priority);
     EXPECT_EQ(u["LimitMEMLOCK"], "infinity");
   }
   for (const std::string service : {"detector", "identifier", "supervisor", "recorder"}) {
     SCOPED_TRACE(service);
     auto u = unit_settings(service);
-    EXPECT_EQ(u["CPUAffinity"], cpu_list(rt.watch_cpus));
+    EXPECT_EQ(u.count("CPUAffinity"), 0u) << "the service pins itself (realtime { watch_cpus })";
     EXPECT_GE(std::stoi(u["LimitRTPRIO"]), rt.watch_priority);
     EXPECT_EQ(u["LimitMEMLOCK"], "infinity");
   }
