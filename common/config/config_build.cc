@@ -259,17 +259,18 @@ void check_across_fields(Checker& k, const Config& c, int n) {
         if (dp5) need = std::exp2(std::ceil(std::log2(need)));
         // Beyond the field's bound (1000; 512 for DP5) no sub-step count will do.
         const double most = dp5 ? 512 : 1000;
+        const std::string fix =
+            need <= most ? "expected substeps >= " + str(need) + " (or a wider"
+                         : "more sub-steps than plant.substeps allows (" + str(most) +
+                               "); expected a wider";
         k.fail("plant.substeps",
                std::string("the finest sub-step of run.dt_s / substeps = ") + str(h) +
                    " s against the stiffest rate of the plant's brake and friction, " +
                    str(lambda) +
                    " 1/s (brake.damping + f_d + f_s / coulomb_smoothing over the inertia), is " +
                    str(h * lambda) + "; " + (dp5 ? "DP5" : "RK4") + " needs at most " +
-                   str(max_step) +
-                   (need <= most ? ": expected substeps >= " + str(need) + " (or"
-                                 : ": more sub-steps than plant.substeps allows (" +
-                                       str(most) + "); expected") +
-                   " a wider plant.coulomb_smoothing, less plant.brake.damping)");
+                   str(max_step) + ": " + fix +
+                   " plant.coulomb_smoothing, less plant.brake.damping)");
       }
     } else {
       k.fail("plant.mismatch", "the true plant's M(q) is not positive definite: need "
@@ -382,8 +383,8 @@ void check_across_fields(Checker& k, const Config& c, int n) {
   }
 }
 
-// "1", "2,3": CPU numbers 0 to 1023, comma-separated, each once; "" = none (any CPU).
-// "1", "2,3"; "" or "any": any CPU (the empty list).
+// "1", "2,3": CPU numbers 0 to 1023, comma-separated, each once; "" or "any": the empty list
+// (any CPU).
 bool parse_cpu_list(const std::string& text, std::vector<int>& out) {
   out.clear();
   if (text.empty() || text == "any") return true;
@@ -423,13 +424,15 @@ SystemParams ConfigBuilder::build() const {
   const auto& rt = c.realtime();
   k.require(rt.policy() == "fifo" || rt.policy() == "other", "realtime.policy",
             "unknown policy '" + rt.policy() + "' (expected: fifo, other)");
-  std::vector<int> cpus;
-  k.require(parse_cpu_list(rt.cpus(), cpus), "realtime.cpus",
-            "expected CPU numbers 0 to 1023, comma-separated (e.g. \"1\" or \"2,3\"), or \"any\", got '" + rt.cpus() + "'");
-  std::vector<int> watch_cpus;
-  k.require(parse_cpu_list(rt.watch_cpus(), watch_cpus), "realtime.watch_cpus",
-            "expected CPU numbers 0 to 1023, comma-separated (e.g. \"0\" or \"2,3\"), or \"any\", got '" +
-                rt.watch_cpus() + "'");
+  const auto cpu_list = [&](const std::string& text, const char* field) {
+    std::vector<int> out;
+    k.require(parse_cpu_list(text, out), field,
+              "expected CPU numbers 0 to 1023, comma-separated (e.g. \"1\" or \"2,3\"), or \"any\", got '" +
+                  text + "'");
+    return out;
+  };
+  const std::vector<int> cpus = cpu_list(rt.cpus(), "realtime.cpus");
+  const std::vector<int> watch_cpus = cpu_list(rt.watch_cpus(), "realtime.watch_cpus");
   k.require(rt.loop_priority() >= rt.priority(), "realtime.loop_priority",
             "must be at least realtime.priority (" + std::to_string(rt.priority()) + "), got " +
                 std::to_string(rt.loop_priority()));

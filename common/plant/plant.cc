@@ -441,25 +441,26 @@ void Plant::integrate2(Vec& zeta_sum, Vec& brake_sum) {
       first_valid = true;
     }
     for (int i = 1; i < tb.stages; ++i) {
-      // Summed as the increments below are, so that a FSAL method's last stage is evaluated at
-      // the end state bit for bit.
       V2 dq_inc = V2::Zero(), ddq_inc = V2::Zero();
       for (int j = 0; j < i; ++j) {
         if (tb.a[i][j] == 0) continue;
         dq_inc += (h * tb.a[i][j]) * k[j].dq;
         ddq_inc += (h * tb.a[i][j]) * k[j].ddq;
       }
-      Dynamics2& st = (tb.fsal && i == last) ? end : scratch;
+      const bool at_end = tb.fsal && i == last;  // its row of a is b: the sub-step's increments
+      if (at_end) dq_step = dq_inc, ddq_step = ddq_inc;
+      Dynamics2& st = at_end ? end : scratch;
       trig_shifted(base.q[1], base.c2, base.s2, dq_inc[1], st.c2, st.s2);
       st.dq = dq + ddq_inc;
       wam_->dynamics2_trig(st.c2, st.s2, st.dq, st.M, st.N);
       derivative2(t + tb.c[i] * h, st.dq, st.M, st.N, k[i]);
     }
-    dq_step = ddq_step = V2::Zero();
-    for (int j = 0; j < tb.stages; ++j) {
-      if (tb.b[j] == 0) continue;
-      dq_step += (h * tb.b[j]) * k[j].dq;
-      ddq_step += (h * tb.b[j]) * k[j].ddq;
+    if (!tb.fsal) {
+      dq_step = ddq_step = V2::Zero();
+      for (int j = 0; j < tb.stages; ++j) {
+        dq_step += (h * tb.b[j]) * k[j].dq;
+        ddq_step += (h * tb.b[j]) * k[j].ddq;
+      }
     }
     if (!tb.adaptive) return 0.0;
     V2 eq = V2::Zero(), edq = V2::Zero();
@@ -487,7 +488,7 @@ void Plant::integrate2(Vec& zeta_sum, Vec& brake_sum) {
     const JointMask held_before = held_;
     update_holds(true);
     const V2 dq_after(dq_[0], dq_[1]);
-    first_valid = tb.fsal && held_ == held_before && dq_after == dq && end.dq == dq;
+    first_valid = tb.fsal && held_ == held_before && dq_after == dq;
     if (first_valid) {
       base = end;
       base.q = q;

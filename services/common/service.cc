@@ -139,7 +139,7 @@ int service_main(int argc, char** argv, const std::string& name,
   // watchers on another; README "CPU per step").
   {
     RealtimeParams rp = p.realtime;
-    if (name != "plant" && name != "controller") {
+    if (name != dds::service::kPlant && name != dds::service::kController) {
       rp.priority = rp.watch_priority;
       rp.cpus = rp.watch_cpus;
     }

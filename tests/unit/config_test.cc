@@ -136,6 +136,12 @@ void expect_rejected(const std::vector<std::string>& sets, const std::string& me
   EXPECT_NE(e.find(message), std::string::npos) << "expected '" << message << "' in:\n" << e;
 }
 
+// The same for a builder already set up.
+void expect_rejected(const ConfigBuilder& b, const std::string& message) {
+  const std::string e = error_of([&] { (void)b.build(); });
+  EXPECT_NE(e.find(message), std::string::npos) << "expected '" << message << "' in:\n" << e;
+}
+
 TEST(ConfigBounds, InvalidUtf8AndAbsurdLengthsInStringsAreRejectedWhenLoading) {
   // Found by mutation: such a string passed the loader and broke the JSON report after the run.
   for (const char* bad : {"\xff", "a\xc3", "\xc0\xaf", "\xed\xa0\x80", "\xf4\x90\x80\x80"}) {
@@ -183,17 +189,14 @@ TEST(ConfigBounds, TheStepIsWithinWhatThePlantAndTheDesignSupport) {
   EXPECT_NO_THROW((void)fast.build());
   ConfigBuilder slow;
   slow.set("run.dt_s=0.01");
-  EXPECT_NE(error_of([&] { (void)slow.build(); }).find("expected substeps >= 16"), std::string::npos);
+  expect_rejected(slow, "expected substeps >= 16");
   slow.set("plant.substeps=13");
-  EXPECT_NE(error_of([&] { (void)slow.build(); })
-                .find("plant.substeps: DP5 halves its sub-step: expected a power of two, got 13"),
-            std::string::npos);
+  expect_rejected(slow, "plant.substeps: DP5 halves its sub-step: expected a power of two, got 13");
   slow.set("plant.substeps=16");
   EXPECT_NO_THROW((void)slow.build());
   slow.set("plant.integrator=RK4");
   slow.set("plant.substeps=12");
-  EXPECT_NE(error_of([&] { (void)slow.build(); }).find("RK4 needs at most 2.5: expected substeps >= 13"),
-            std::string::npos);
+  expect_rejected(slow, "RK4 needs at most 2.5: expected substeps >= 13");
   slow.set("plant.substeps=13");
   EXPECT_NO_THROW((void)slow.build());
 }
@@ -280,10 +283,11 @@ TEST(ConfigBounds, TheFinestSubStepMustResolveFrictionAndBrake) {
   // RK4 at 128: 1e-3 / 2.5 * 425220 = 171.
   b.set("plant.integrator=RK4");
   b.set("plant.substeps=128");
-  EXPECT_NE(error_of([&] { (void)b.build(); }).find("RK4 needs at most 2.5: expected substeps >= 171"),
-            std::string::npos);
+  expect_rejected(b, "RK4 needs at most 2.5: expected substeps >= 171");
   b.set("plant.substeps=171");
   EXPECT_NO_THROW((void)b.build());
+  // Narrower still, no sub-step count within the field's bound will do, and the message says so.
+  expect_rejected({"plant.coulomb_smoothing=1e-7"}, "more sub-steps than plant.substeps allows (512)");
   // The defaults: 952 1/s over 0.178 kg*m^2 at 0.125 ms is 0.67, within 2.97.
   EXPECT_NO_THROW((void)default_params());
 }

@@ -20,6 +20,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -46,9 +48,16 @@ constexpr Bound kRk4Bounds[] = {
     {"locked_joint", 5e-9, 1e-6, 1e-5},  {"accommodation", 1e-6, 3e-6, 0.05},
 };
 
+// RFDI_PLANT_SET="plant.substeps=2 plant.tolerance=1e-11": overrides on every scenario, to
+// measure another configuration of the integrator against the same reference (the bounds are
+// still the configured one's).
 SystemParams scenario(const std::string& name) {
   ConfigBuilder b;
   b.add_file("deploy/scenarios/" + name + ".pbtxt");
+  if (const char* sets = std::getenv("RFDI_PLANT_SET")) {
+    std::istringstream in(sets);
+    for (std::string s; in >> s;) b.set(s);
+  }
   return b.build();
 }
 
