@@ -362,6 +362,10 @@ void check_across_fields(Checker& k, const Config& c, int n) {
                     ": the controller would clamp it)");
     }
   }
+  k.require(c.dds().streaming_heartbeat_period_ms() >= c.dds().heartbeat_period_ms(),
+            "dds.streaming_heartbeat_period_ms",
+            "expected at least dds.heartbeat_period_ms (" + str(c.dds().heartbeat_period_ms()) +
+                "), got " + str(c.dds().streaming_heartbeat_period_ms()));
   k.require(c.dds().service_timeout_ms() >= c.dds().heartbeat_period_ms(),
             "dds.service_timeout_ms",
             "expected at least dds.heartbeat_period_ms (" + str(c.dds().heartbeat_period_ms()) +
@@ -607,6 +611,7 @@ SystemParams ConfigBuilder::build() const {
   s.dds_profile_file = c.dds().profile_file();
   s.dds_security_dir = c.dds().security_dir();
   s.heartbeat_period_s = c.dds().heartbeat_period_ms() * 1e-3;
+  s.streaming_heartbeat_period_s = c.dds().streaming_heartbeat_period_ms() * 1e-3;
   s.service_timeout_s = c.dds().service_timeout_ms() * 1e-3;
   s.realtime.fifo = rt.policy() == "fifo";
   s.realtime.priority = rt.priority();
@@ -757,6 +762,7 @@ std::string unset_params(const SystemParams& p) {
   count("command_miss_limit", p.command_miss_limit);
   count("dds_domain", p.dds_domain);
   number("heartbeat_period_s", p.heartbeat_period_s);
+  number("streaming_heartbeat_period_s", p.streaming_heartbeat_period_s);
   number("service_timeout_s", p.service_timeout_s);
   count("realtime.priority", p.realtime.priority);
   count("realtime.thread_stack_kib", p.realtime.thread_stack_kib);

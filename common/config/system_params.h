@@ -79,6 +79,7 @@ struct SystemParams {
   std::string dds_profile_file;
   std::string dds_security_dir;  // "" = no DDS Security
   double heartbeat_period_s = NAN;
+  double streaming_heartbeat_period_s = NAN;  // while the stream the service's watcher reads flows
   double service_timeout_s = NAN;
   RealtimeParams realtime;  // the plant's and the controller's scheduling in realtime mode
 };

@@ -67,9 +67,10 @@ long minor_faults_since_running() {
   return ru.ru_minflt - at;
 }
 
-HealthWriter::HealthWriter(Node& node, const std::string& name, double period_s)
+HealthWriter::HealthWriter(Node& node, const std::string& name, double period_s, double streaming_period_s)
     : writer_(node.writer<msg::HeartbeatPubSubType>(topic::kHealth, profile::kHealthWriter)),
-      period_(std::chrono::nanoseconds(static_cast<int64_t>(period_s * 1e9))) {
+      period_(std::chrono::nanoseconds(static_cast<int64_t>(period_s * 1e9))),
+      streaming_period_(std::chrono::nanoseconds(static_cast<int64_t>(streaming_period_s * 1e9))) {
   beat_.name(name);
   beat_.pid(static_cast<uint32_t>(getpid()));
   beat_.host(HealthMonitor::this_host());
@@ -78,8 +79,9 @@ HealthWriter::HealthWriter(Node& node, const std::string& name, double period_s)
 }
 
 void HealthWriter::tick(Clock::time_point now, bool force) {
-  if (!force && now - last_ < period_) return;
+  if (!force && beat_.state() == sent_state_ && until_due(now).count() > 0) return;
   last_ = now;
+  sent_state_ = beat_.state();
   // What `rfdi top` shows of the process itself (getrusage: two system calls a period).
   rusage ru{};
   if (getrusage(RUSAGE_SELF, &ru) == 0) {
@@ -101,8 +103,8 @@ void HealthWriter::tick(Clock::time_point now, bool force) {
 }
 
 std::chrono::nanoseconds HealthWriter::until_due(Clock::time_point now) const {
-  return std::max(std::chrono::nanoseconds(0),
-                  std::chrono::duration_cast<std::chrono::nanoseconds>(last_ + period_ - now));
+  const Clock::time_point due = next_heartbeat(last_, streamed_, period_, streaming_period_);
+  return std::max(std::chrono::nanoseconds(0), std::chrono::duration_cast<std::chrono::nanoseconds>(due - now));
 }
 
 HealthMonitor::HealthMonitor(Node& node, Clock::duration timeout, const WireBounds& bounds)

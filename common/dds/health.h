@@ -1,5 +1,10 @@
 // Heartbeats on rfdi/health: every service publishes one every dds.heartbeat_period_ms from its
-// loop (so a stuck loop falls silent too), and anyone can watch them. Time is an argument.
+// loop (so a stuck loop falls silent too), and anyone can watch them. A service whose watcher
+// reads its per-step stream (the plant's state, the detector's residual and the identifier's
+// signature, read by the supervisor; the supervisor's status, read by the controller in lockstep)
+// beats only every dds.streaming_heartbeat_period_ms while that stream flows: each sample of it is
+// a sign of life to that watcher (PeerWatch::heard_from), and every heartbeat is a wake-up of
+// five processes. A change of state is sent at once. Time is an argument.
 #pragma once
 
 #include <chrono>
@@ -26,11 +31,14 @@ namespace rfdi::dds {
 
 class HealthWriter {
  public:
-  HealthWriter(Node& node, const std::string& name, double period_s);
+  // `streaming_period_s`: the period while streamed() is called (next_heartbeat, peer_watch.h).
+  HealthWriter(Node& node, const std::string& name, double period_s, double streaming_period_s);
 
   // What the next heartbeat says; change freely, it is sent by tick().
   msg::Heartbeat& beat() { return beat_; }
-  // Publishes if a period has passed since the last one, or now if `force`.
+  // A sample of the stream the service's watcher reads was just written.
+  void streamed(Clock::time_point now) { streamed_ = now; }
+  // Publishes if due (until_due), at once if the state changed since the last one or `force`.
   void tick(Clock::time_point now, bool force = false);
   // From now on, heartbeats are written through `outbox` (nullptr: directly).
   void send_through(Outbox* outbox) { outbox_ = outbox; }
@@ -41,8 +49,9 @@ class HealthWriter {
   fdds::DataWriter* writer_;
   Outbox* outbox_ = nullptr;
   msg::Heartbeat beat_;
-  std::chrono::nanoseconds period_;
-  Clock::time_point last_{};
+  std::chrono::nanoseconds period_, streaming_period_;
+  Clock::time_point last_{}, streamed_{};
+  msg::ServiceState sent_state_ = msg::STARTING;
   Clock::time_point rss_read_{};
 };
 

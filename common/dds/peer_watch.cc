@@ -11,7 +11,10 @@ PeerWatch::PeerWatch(std::string host, Clock::duration timeout, ProcessGone gone
 void PeerWatch::begin(Clock::time_point now) {
   if (last_begin_ != Clock::time_point{} && now - last_begin_ > stall_limit()) {
     const auto stall = now - last_begin_;
-    for (auto& [name, p] : peers_) p.seen += stall;
+    for (auto& [name, p] : peers_) {
+      p.seen += stall;
+      p.alive += stall;
+    }
     if (last_heard_ != Clock::time_point{}) last_heard_ += stall;
     discounted_ += stall;
   }
@@ -24,11 +27,20 @@ std::string PeerWatch::check_source(const char* owner, const ParticipantId& from
   return std::string("not from the ") + owner + "'s participant";
 }
 
+std::string PeerWatch::heard_from(const char* owner, const ParticipantId& from, Clock::time_point now) {
+  auto it = peers_.find(owner);
+  if (it == peers_.end()) return {};
+  if (it->second.participant != from) return std::string("not from the ") + owner + "'s participant";
+  it->second.alive = std::max(it->second.alive, now);
+  last_heard_ = std::max(last_heard_, now);
+  return {};
+}
+
 std::string PeerWatch::beat(const msg::Heartbeat& h, const ParticipantId& from, Clock::time_point now) {
   const std::string name = h.name().to_string();
   auto it = peers_.find(name);
   if (it == peers_.end()) {
-    peers_[name] = Peer{h, from, now, false};
+    peers_[name] = Peer{h, from, now, now, false};
     last_heard_ = std::max(last_heard_, now);
     return {};
   }
@@ -36,7 +48,7 @@ std::string PeerWatch::beat(const msg::Heartbeat& h, const ParticipantId& from, 
   const bool same = h.pid() == p.last.pid() && h.host() == p.last.host() && from == p.participant;
   if (!same && p.last.pid() != 0) {
     const bool bound_gone = local(p.last) && gone_(p.last.pid());
-    const bool bound_silent = now - p.seen > timeout_;
+    const bool bound_silent = now - p.alive > timeout_;
     if (!bound_gone && !bound_silent) {
       ++rejected_;
       return "a heartbeat naming " + name + " from pid " + std::to_string(h.pid()) + " on " +
@@ -50,6 +62,7 @@ std::string PeerWatch::beat(const msg::Heartbeat& h, const ParticipantId& from, 
   p.last = h;
   p.participant = from;
   p.seen = now;
+  p.alive = std::max(p.alive, now);
   last_heard_ = std::max(last_heard_, now);
   if (p.lost && (h.state() == msg::READY || h.state() == msg::RUNNING)) {
     p.lost = false;
@@ -70,7 +83,7 @@ void PeerWatch::watch(const std::vector<std::string>& names, Clock::time_point n
       if (now - watch_start_ <= std::max<Clock::duration>(timeout_, kFirstSightGrace)) continue;
       Peer& p = peers_[name];
       p.lost = true;
-      p.seen = now;
+      p.seen = p.alive = now;
       events.push_back({Event::kLost, name, "no heartbeat seen"});
       continue;
     }
@@ -81,10 +94,10 @@ void PeerWatch::watch(const std::vector<std::string>& names, Clock::time_point n
     std::string why;
     if (check_pids && local(p.last) && p.last.pid() != 0 && gone_(p.last.pid())) {
       why = "its process " + std::to_string(p.last.pid()) + " is gone";
-    } else if (now - p.seen > timeout_ && (heard_since(p.seen + timeout_ / 2) ||
-                                           now - p.seen > kSharedSilenceLimit)) {
-      why = "no heartbeat for " +
-            std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(now - p.seen).count()) +
+    } else if (now - p.alive > timeout_ && (heard_since(p.alive + timeout_ / 2) ||
+                                            now - p.alive > kSharedSilenceLimit)) {
+      why = "silent for " +
+            std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(now - p.alive).count()) +
             " ms";
     }
     if (why.empty()) continue;

@@ -9,8 +9,8 @@
 // silent for longer than the timeout: then it is the service restarted, and the name is bound to
 // the new process.
 //
-// Loss: a watched peer is lost once its process is gone from this host, or it has been silent for
-// longer than the timeout while other services were heard (unless its last heartbeat said
+// Loss: a watched peer is lost once its process is gone from this host, or it has been silent (no
+// heartbeat and no sample of its stream the watcher reads: heard_from) for longer than the timeout while other services were heard (unless its last heartbeat said
 // FINISHED or SHUTTING_DOWN). A silence every service shares is a stall of the delivery to this
 // watcher, not a failure of each: a writer to the port of a process that died holding its lock
 // waits for Fast DDS's shared-memory watchdog (1 s), and every service writes its heartbeat to
@@ -38,12 +38,23 @@ using Clock = std::chrono::steady_clock;
 // another participant is not that service's, whatever it says.
 using ParticipantId = std::array<uint8_t, 12>;
 
+// The writer's side of the same rule (HealthWriter): when the next heartbeat is due, given the
+// last one, the last sample of the stream the service's watcher reads, the period and the period
+// while that stream flows. A period after the last sign of life of either kind, and no later than
+// a streaming period after the last heartbeat (what the heartbeat says beyond "alive" is kept at
+// least that fresh).
+[[nodiscard]] inline Clock::time_point next_heartbeat(Clock::time_point last_beat, Clock::time_point last_streamed,
+                                                      Clock::duration period, Clock::duration streaming_period) {
+  return std::min(std::max(last_beat, last_streamed) + period, last_beat + std::max(period, streaming_period));
+}
+
 class PeerWatch {
  public:
   struct Peer {
     msg::Heartbeat last;
     ParticipantId participant{};
-    Clock::time_point seen{};
+    Clock::time_point seen{};   // its last heartbeat (what `last` says is as of then)
+    Clock::time_point alive{};  // its last sign of life: a heartbeat or a sample of its stream
     bool lost = false;
   };
   struct Event {
@@ -64,6 +75,10 @@ class PeerWatch {
   // Whether a sample from participant `from` may be `owner`'s: "" if so (or if the owner has not
   // been seen yet: nothing to hold it against), else why not.
   [[nodiscard]] std::string check_source(const char* owner, const ParticipantId& from) const;
+  // check_source, and a sample that is the owner's counts as its sign of life at `now`: a service
+  // whose stream its watcher reads beats less often while the stream flows
+  // (dds.streaming_heartbeat_period_ms), and the stream keeps it from being taken for lost.
+  std::string heard_from(const char* owner, const ParticipantId& from, Clock::time_point now);
   // Checks the watched peers (from `names`); appends what changed to `events`. `check_pids`:
   // look at the process table this time (a system call per peer).
   void watch(const std::vector<std::string>& names, Clock::time_point now, bool check_pids,

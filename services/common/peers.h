@@ -98,16 +98,17 @@ void refer_to_plant(Join& join, const dds::HealthMonitor& m) {
 }
 
 // Takes every sample waiting on a step stream into stream I of `join`: from its owner's
-// participant only, translated (parse(m, tmp) returns the translator's reason), at a plausible
-// step. Each rejected sample is counted in `rejects`, with the reason. Returns how many were
-// taken into the join.
+// participant only (and each such sample is the owner's sign of life: PeerWatch::heard_from),
+// translated (parse(m, tmp) returns the translator's reason), at a plausible step. Each rejected
+// sample is counted in `rejects`, with the reason. Returns how many were taken into the join.
 template <size_t I, typename Join, typename M, typename T, typename Parse>
-int take_step(dds::fdds::DataReader* r, M& buf, T& tmp, Join& join, const dds::PeerWatch& peers,
+int take_step(dds::fdds::DataReader* r, M& buf, T& tmp, Join& join, dds::PeerWatch& peers,
               const char* owner, RejectLog& rejects, Parse&& parse) {
-  const double now = steady_s();
+  const auto at = dds::Clock::now();
+  const double now = std::chrono::duration<double>(at.time_since_epoch()).count();
   int taken = 0;
   dds::drain_info(r, buf, [&](const M& m, const dds::fdds::SampleInfo& info) {
-    std::string why = peers.check_source(owner, dds::participant_of(info));
+    std::string why = peers.heard_from(owner, dds::participant_of(info), at);
     if (why.empty()) why = parse(m, tmp);
     if (why.empty()) why = join.template put<I>(m.k(), tmp, now);
     if (!why.empty()) return rejects.reject(m.k(), why);

@@ -42,7 +42,8 @@ class ControllerService : public Service {
         status_r_(lockstep_ ? node_.reader<msg::SupervisorStatusPubSubType>(dds::topic::kStatus, dds::profile::kStreamReader) : nullptr),
         torque_w_(node_.writer<msg::TorqueCommandPubSubType>(dds::topic::kTorque, dds::profile::kStreamWriter)),
         alert_w_(node_.writer<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventWriter)),
-        health_(node_, dds::service::kController, p.heartbeat_period_s),
+        health_(node_, dds::service::kController, p.heartbeat_period_s,
+                p.heartbeat_period_s),  // no stream of it is read by its watcher (the supervisor)
         peers_(node_, lost_after(p), bounds_),
         state_rejects_(*log_, dds::topic::kState),
         command_rejects_(*log_, dds::topic::kAccommodation),
@@ -80,14 +81,14 @@ class ControllerService : public Service {
 
  private:
   void take_inputs() {
-    const auto& watch = peers_.watch();
+    auto& watch = peers_.watch();
     take_step<0>(state_r_, state_msg_, state_tmp_, join_, watch, dds::service::kPlant,
                  state_rejects_,
                  [&](const msg::JointState& m, JointSample& s) { return dds::from_msg(m, bounds_, s); });
     dds::drain_info(accommodation_r_, accommodation_msg_,
                     [&](const msg::AccommodationCommand& m, const fdds::SampleInfo& info) {
       dds::AccommodationEvent e;
-      std::string why = watch.check_source(dds::service::kSupervisor, dds::participant_of(info));
+      std::string why = watch.heard_from(dds::service::kSupervisor, dds::participant_of(info), Clock::now());
       if (why.empty()) why = dds::from_msg(m, bounds_, e);
       if (why.empty() && schedule_.add(e.seq, e.cmd, &why) == CommandSchedule::Add::kNew) {
         log_->info("accommodation #{} from step {}: {}", e.seq, e.cmd.apply_step, e.reason);
@@ -97,7 +98,7 @@ class ControllerService : public Service {
     if (status_r_ == nullptr) return;
     dds::drain_info(status_r_, status_msg_, [&](const msg::SupervisorStatus& m, const fdds::SampleInfo& info) {
       dds::SupervisorProgress st;
-      std::string why = watch.check_source(dds::service::kSupervisor, dds::participant_of(info));
+      std::string why = watch.heard_from(dds::service::kSupervisor, dds::participant_of(info), Clock::now());
       if (why.empty()) why = dds::from_msg(m, bounds_, st);
       // The supervisor cannot be past a state the plant has not published (the newest this
       // controller has, give or take the pace's slack), nor count commands far ahead of those

@@ -29,7 +29,8 @@ class DetectorService : public Service {
         state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, input_stream_reader(p))),
         residual_w_(node_.writer<msg::ResidualPubSubType>(dds::topic::kResidual, dds::profile::kStreamWriter)),
         detection_w_(node_.writer<msg::FaultDetectionPubSubType>(dds::topic::kDetection, dds::profile::kEventWriter)),
-        health_(node_, dds::service::kDetector, p.heartbeat_period_s),
+        health_(node_, dds::service::kDetector, p.heartbeat_period_s,
+                p.streaming_heartbeat_period_s),
         peers_(node_, lost_after(p), bounds_),
         rejects_(*log_, dds::topic::kState),
         health_rejects_(*log_, dds::topic::kHealth) {}
@@ -73,6 +74,7 @@ class DetectorService : public Service {
     if (health_.beat().state() == msg::READY) health_.beat().state(msg::RUNNING);
     dds::to_msg(r, p_.detector.mu, residual_msg_);
     residual_w_->write(&residual_msg_);
+    health_.streamed(dds::Clock::now());  // the supervisor reads it: a sign of life
     for (int i = 0; i < n_; ++i) {
       if (!r.new_detection[i]) continue;
       dds::DetectionEvent e{i, s.k, s.t, r.dead_zone[i], p_.detector.mu[i]};

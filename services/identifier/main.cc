@@ -28,7 +28,8 @@ class IdentifierService : public Service {
         state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, input_stream_reader(p))),
         residual_r_(node_.reader<msg::ResidualPubSubType>(dds::topic::kResidual, input_stream_reader(p))),
         signature_w_(node_.writer<msg::FaultSignaturePubSubType>(dds::topic::kSignature, dds::profile::kStreamWriter)),
-        health_(node_, dds::service::kIdentifier, p.heartbeat_period_s),
+        health_(node_, dds::service::kIdentifier, p.heartbeat_period_s,
+                p.streaming_heartbeat_period_s),
         peers_(node_, lost_after(p), bounds_),
         state_rejects_(*log_, dds::topic::kState),
         residual_rejects_(*log_, dds::topic::kResidual),
@@ -42,7 +43,7 @@ class IdentifierService : public Service {
       const auto now = Clock::now();
       peers_.update(now, [&](const std::string& why) { health_rejects_.reject(-1, why); });
       refer_to_plant(join_, peers_);
-      const auto& watch = peers_.watch();
+      auto& watch = peers_.watch();
       take_step<0>(state_r_, state_msg_, state_tmp_, join_, watch, dds::service::kPlant, state_rejects_,
                    [&](const msg::JointState& m, JointSample& x) { return dds::from_msg(m, bounds_, x); });
       take_step<1>(residual_r_, residual_msg_, residual_tmp_, join_, watch, dds::service::kDetector,
@@ -77,6 +78,7 @@ class IdentifierService : public Service {
       if (stage_.started_now()) log_->info("observer started at t = {:.3f} s (step {})", s.t, s.k);
       dds::to_msg(sig, stage_.identifier().method(), signature_msg_);
       signature_w_->write(&signature_msg_);
+      health_.streamed(dds::Clock::now());  // the supervisor reads it: a sign of life
       join_.done(k);
       ++steps_;
       if (health_.beat().state() == msg::READY) health_.beat().state(msg::RUNNING);

@@ -61,7 +61,8 @@ class PlantService : public Service {
         inject_r_(node_.reader<msg::FaultInjectionPubSubType>(dds::topic::kInject, dds::profile::kEventReader)),
         injected_w_(node_.writer<msg::InjectionResultPubSubType>(dds::topic::kInjected, dds::profile::kEventWriter)),
         alert_w_(node_.writer<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventWriter)),
-        health_(node_, dds::service::kPlant, p.heartbeat_period_s),
+        health_(node_, dds::service::kPlant, p.heartbeat_period_s,
+                p.streaming_heartbeat_period_s),
         peers_(node_, lost_after(p), bounds_),
         watchdog_(p.command_miss_limit),
         rejects_(*log_, dds::topic::kTorque),
@@ -202,6 +203,7 @@ class PlantService : public Service {
     last_publish_ = now;
     dds::to_msg(plant_.sample(), state_msg_);
     dds::to_msg(plant_.truth(), truth_msg_);
+    health_.streamed(now);  // the supervisor reads the state: a sign of life
     if (outbox_ != nullptr) {
       outbox_->post([s = state_w_, t = truth_w_, state = state_msg_, truth = truth_msg_]() mutable {
         s->write(&state);

@@ -76,7 +76,8 @@ class RecorderService : public Service {
         diagnosis_r_(node_.reader<msg::FaultDiagnosisPubSubType>(dds::topic::kDiagnosis, dds::profile::kEventReader)),
         alert_r_(node_.reader<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventReader)),
         injected_r_(node_.reader<msg::InjectionResultPubSubType>(dds::topic::kInjected, dds::profile::kEventReader)),
-        health_(node_, dds::service::kRecorder, p.heartbeat_period_s),
+        health_(node_, dds::service::kRecorder, p.heartbeat_period_s,
+                p.heartbeat_period_s),  // no stream of it is read by its watcher (the supervisor)
         peers_(node_, lost_after(p), bounds_),
         rejects_{RejectLog(*log_, dds::topic::kState), RejectLog(*log_, dds::topic::kTruth),
                  RejectLog(*log_, dds::topic::kTorque), RejectLog(*log_, dds::topic::kResidual),
@@ -122,11 +123,11 @@ class RecorderService : public Service {
           plant_gone_ = true;
           gone_step_ = newest_k_;
           log_->warn("the plant (pid {}) is gone: recording up to step {}", plant->last.pid(), newest_k_);
-        } else if (now - plant->seen > plant_silence_limit()) {
+        } else if (now - plant->alive > plant_silence_limit()) {
           plant_gone_ = true;
           gone_step_ = newest_k_;
           log_->warn("the plant (pid {}) has been silent for {:.1f} s: taken for gone, recording up to step {}",
-                     plant->last.pid(), std::chrono::duration<double>(now - plant->seen).count(), newest_k_);
+                     plant->last.pid(), std::chrono::duration<double>(now - plant->alive).count(), newest_k_);
         }
       }
       if (plant_done || plant_gone_) {
@@ -205,7 +206,7 @@ class RecorderService : public Service {
     RejectLog& rejects = rejects_[topic];
     dds::drain_info(r, buf, [&](const M& m, const fdds::SampleInfo& info) {
       record(m, info);
-      std::string why = peers_.watch().check_source(owner, dds::participant_of(info));
+      std::string why = peers_.watch().heard_from(owner, dds::participant_of(info), Clock::now());
       if (why.empty()) why = parse(m, tmp);
       if (!why.empty()) return rejects.reject(m.k(), why);
       Step* s = slot(m.k());

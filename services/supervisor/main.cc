@@ -48,7 +48,8 @@ class SupervisorService : public Service {
         accommodation_w_(node_.writer<msg::AccommodationCommandPubSubType>(dds::topic::kAccommodation, dds::profile::kEventWriter)),
         alert_w_(node_.writer<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventWriter)),
         status_w_(node_.writer<msg::SupervisorStatusPubSubType>(dds::topic::kStatus, dds::profile::kStreamWriter)),
-        health_(node_, dds::service::kSupervisor, p.heartbeat_period_s),
+        health_(node_, dds::service::kSupervisor, p.heartbeat_period_s,
+                p.streaming_heartbeat_period_s),
         peers_(node_, timeout_, bounds_),
         state_rejects_(*log_, dds::topic::kState),
         residual_rejects_(*log_, dds::topic::kResidual),
@@ -89,7 +90,7 @@ class SupervisorService : public Service {
 
  private:
   void drain_inputs() {
-    const auto& watch = peers_.watch();
+    auto& watch = peers_.watch();
     const int states = take_step<0>(state_r_, state_msg_, state_tmp_, join_, watch, dds::service::kPlant, state_rejects_,
                  [&](const msg::JointState& m, JointSample& x) { return dds::from_msg(m, bounds_, x); });
     if (states > 0) last_state_at_ = Clock::now();
@@ -120,6 +121,7 @@ class SupervisorService : public Service {
       msg::SupervisorStatus st;
       dds::to_msg(progress, st);
       status_w_->write(&st);
+      if (!realtime_) health_.streamed(Clock::now());  // the controller reads it in lockstep
       if (health_.beat().state() == msg::READY) health_.beat().state(msg::RUNNING);
       if (k == p_.steps - 1) health_.beat().state(msg::FINISHED);
     }

@@ -301,12 +301,65 @@ TEST(PeerWatch, SilenceCountsOnlyWhileTheWatcherWasAttentive) {
     w.watch({"identifier"}, t, false, ev);
   }
   ASSERT_EQ(ev.size(), 1u);
-  EXPECT_NE(ev[0].why.find("no heartbeat for"), std::string::npos);
+  EXPECT_NE(ev[0].why.find("silent for"), std::string::npos);
   // A peer that said it finished is not lost by falling silent.
   ASSERT_EQ(w.beat(beat("plant", 8, msg::FINISHED), dds::ParticipantId{4}, t), "");
   ev.clear();
   w.watch({"plant"}, t + 1s, true, ev);
   EXPECT_TRUE(ev.empty());
+}
+
+TEST(PeerWatch, ASampleOfItsStreamIsAPeersSignOfLifeOnlyFromItsParticipant) {
+  Procs procs;
+  dds::PeerWatch w("here", 50ms, procs.gone());
+  auto t = dds::Clock::now();
+  std::vector<dds::PeerWatch::Event> ev;
+  const dds::ParticipantId detector{1}, rogue{9};
+  w.begin(t);
+  ASSERT_EQ(w.beat(beat("detector", 1), detector, t), "");
+  const auto beat_at = t;
+  // 300 ms with no heartbeat but a residual every millisecond: never lost, and what the
+  // heartbeat said stays as of its time (refer_to_plant extrapolates from `seen`).
+  for (int i = 0; i < 300; ++i) {
+    t += 1ms;
+    w.begin(t);
+    ASSERT_EQ(w.heard_from("detector", detector, t), "");
+    w.watch({"detector"}, t, false, ev);
+  }
+  EXPECT_TRUE(ev.empty());
+  EXPECT_EQ(w.peer("detector")->seen, beat_at);
+  EXPECT_EQ(w.peer("detector")->alive, t);
+  // Samples from another participant are refused and keep no one alive: lost 50 ms after the
+  // last true sample, since others (here the rogue's writer counts for nothing; the plant) are heard.
+  for (int i = 0; i < 60; ++i) {
+    t += 1ms;
+    w.begin(t);
+    EXPECT_NE(w.heard_from("detector", rogue, t), "");
+    ASSERT_EQ(w.beat(beat("plant", 2), dds::ParticipantId{2}, t), "");
+    w.watch({"detector"}, t, false, ev);
+  }
+  ASSERT_EQ(ev.size(), 1u);
+  EXPECT_EQ(ev[0].name, "detector");
+  // A stream sample of a service not seen yet binds nothing and is not refused.
+  EXPECT_EQ(w.heard_from("identifier", rogue, t), "");
+  EXPECT_EQ(w.peer("identifier"), nullptr);
+}
+
+TEST(HeartbeatSchedule, SlowerWhileTheStreamFlowsAndBackToThePeriodOnceItStops) {
+  const dds::Clock::time_point t0{std::chrono::seconds(100)};
+  // No stream: every period.
+  EXPECT_EQ(dds::next_heartbeat(t0, {}, 10ms, 100ms), t0 + 10ms);
+  // A sample 1 ms ago, every millisecond: not before the streaming period.
+  dds::Clock::time_point last_sample = t0;
+  for (int i = 1; i <= 95; ++i) {
+    last_sample = t0 + std::chrono::milliseconds(i);
+    EXPECT_EQ(dds::next_heartbeat(t0, last_sample, 10ms, 100ms), std::min(last_sample + 10ms, t0 + 100ms)) << i;
+  }
+  EXPECT_EQ(dds::next_heartbeat(t0, t0 + 95ms, 10ms, 100ms), t0 + 100ms);
+  // The stream stopped 30 ms after the last heartbeat: the next one a period after its last sample.
+  EXPECT_EQ(dds::next_heartbeat(t0, t0 + 30ms, 10ms, 100ms), t0 + 40ms);
+  // A streaming period below the period means the period.
+  EXPECT_EQ(dds::next_heartbeat(t0, t0 + 5ms, 10ms, 1ms), t0 + 10ms);
 }
 
 // --- the estimators' gap and brake rules, the supervisor's losses --------------------------------
