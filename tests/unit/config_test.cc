@@ -306,6 +306,16 @@ TEST(ConfigBounds, TheEstimatorsExplicitEulerIsStable) {
                   "expected momentum_gain run.dt_s < 2 (explicit Euler), got 2.5 on joint 2");
 }
 
+TEST(ConfigBounds, TheHeartbeatPeriodsAreOrdered) {
+  const SystemParams d = ConfigBuilder().build();
+  EXPECT_DOUBLE_EQ(d.heartbeat_period_s, 0.010);
+  EXPECT_DOUBLE_EQ(d.streaming_heartbeat_period_s, 0.100);
+  expect_rejected({"dds.streaming_heartbeat_period_ms=5"},
+                  "dds.streaming_heartbeat_period_ms: expected at least dds.heartbeat_period_ms (10), got 5");
+  expect_rejected({"dds.streaming_heartbeat_period_ms=2000"}, "dds.streaming_heartbeat_period_ms");
+  EXPECT_EQ(build_error({"dds.streaming_heartbeat_period_ms=10"}), "");  // every beat at 10 ms
+}
+
 TEST(ConfigBounds, ListsAndRulesAreBounded) {
   ConfigBuilder b;
   std::string many;
