@@ -44,15 +44,13 @@ inline std::chrono::nanoseconds lost_after(const SystemParams& p) {
   return p.mode == RunMode::kRealtime ? t : std::max<std::chrono::nanoseconds>(t, std::chrono::seconds(2));
 }
 
-// How the estimators (detector, identifier, supervisor) are woken. Lockstep: in the receive
-// thread, at once, since the controller waits for them (their hand-over to a thread of their own
-// was a quarter of the system's CPU time). Realtime: a poll every millisecond, which the
-// controller does not wait for; measured on the 2-vCPU machine, it took less CPU than the
-// receive thread there (README, Measured).
-inline dds::Dispatch estimator_dispatch(const SystemParams& p) {
-  return p.mode == RunMode::kRealtime ? dds::Dispatch::poll_every(std::chrono::milliseconds(1))
-                              : dds::Dispatch::receive_thread();
-}
+// How the estimators (detector, identifier, supervisor) are woken: in the receive thread, at
+// once, in both modes. Lockstep: the controller waits for them (their hand-over to a thread of
+// their own was a quarter of the system's CPU time). Realtime: the sample has woken the receive
+// thread anyway, and a poll every millisecond was one wake-up more a step in each of the three;
+// with the watchers pinned below the loop's pair, 20 s runs took 5-8 % less CPU a step this way
+// (README, "CPU per step").
+inline dds::Dispatch estimator_dispatch(const SystemParams& /*p*/) { return dds::Dispatch::receive_thread(); }
 
 // The profile of a stream reader that feeds a service's step (not the recorder's). Lockstep:
 // stream_reader, reliable, since every step waits for its sample. Realtime:
