@@ -44,6 +44,15 @@ inline std::chrono::nanoseconds lost_after(const SystemParams& p) {
   return p.mode == RunMode::kRealtime ? t : std::max<std::chrono::nanoseconds>(t, std::chrono::seconds(2));
 }
 
+// A service's heartbeat period: dds.heartbeat_period_ms in realtime. In lockstep, where a peer is
+// lost only after lost_after() (at least 2 s), the streaming period for every service (100 ms:
+// 20 beats in the timeout rather than 200), never above a twentieth of that timeout.
+inline double heartbeat_period(const SystemParams& p) {
+  if (p.mode == RunMode::kRealtime) return p.heartbeat_period_s;
+  const double twentieth = std::chrono::duration<double>(lost_after(p)).count() / 20;
+  return std::max(p.heartbeat_period_s, std::min(p.streaming_heartbeat_period_s, twentieth));
+}
+
 // How the estimators (detector, identifier, supervisor) are woken: in the receive thread, at
 // once, in both modes. Lockstep: the controller waits for them (their hand-over to a thread of
 // their own was a quarter of the system's CPU time). Realtime: the sample has woken the receive

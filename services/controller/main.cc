@@ -42,8 +42,8 @@ class ControllerService : public Service {
         status_r_(lockstep_ ? node_.reader<msg::SupervisorStatusPubSubType>(dds::topic::kStatus, dds::profile::kStreamReader) : nullptr),
         torque_w_(node_.writer<msg::TorqueCommandPubSubType>(dds::topic::kTorque, dds::profile::kStreamWriter)),
         alert_w_(node_.writer<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventWriter)),
-        health_(node_, dds::service::kController, p.heartbeat_period_s,
-                p.heartbeat_period_s),  // no stream of it is read by its watcher (the supervisor)
+        health_(node_, dds::service::kController, heartbeat_period(p),
+                heartbeat_period(p)),  // no stream of it is read by its watcher (the supervisor)
         peers_(node_, lost_after(p), bounds_),
         state_rejects_(*log_, dds::topic::kState),
         command_rejects_(*log_, dds::topic::kAccommodation),

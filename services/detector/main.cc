@@ -29,7 +29,7 @@ class DetectorService : public Service {
         state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, input_stream_reader(p))),
         residual_w_(node_.writer<msg::ResidualPubSubType>(dds::topic::kResidual, dds::profile::kStreamWriter)),
         detection_w_(node_.writer<msg::FaultDetectionPubSubType>(dds::topic::kDetection, dds::profile::kEventWriter)),
-        health_(node_, dds::service::kDetector, p.heartbeat_period_s,
+        health_(node_, dds::service::kDetector, heartbeat_period(p),
                 p.streaming_heartbeat_period_s),
         peers_(node_, lost_after(p), bounds_),
         rejects_(*log_, dds::topic::kState),

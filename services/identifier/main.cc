@@ -28,7 +28,7 @@ class IdentifierService : public Service {
         state_r_(node_.reader<msg::JointStatePubSubType>(dds::topic::kState, input_stream_reader(p))),
         residual_r_(node_.reader<msg::ResidualPubSubType>(dds::topic::kResidual, input_stream_reader(p))),
         signature_w_(node_.writer<msg::FaultSignaturePubSubType>(dds::topic::kSignature, dds::profile::kStreamWriter)),
-        health_(node_, dds::service::kIdentifier, p.heartbeat_period_s,
+        health_(node_, dds::service::kIdentifier, heartbeat_period(p),
                 p.streaming_heartbeat_period_s),
         peers_(node_, lost_after(p), bounds_),
         state_rejects_(*log_, dds::topic::kState),

@@ -61,7 +61,7 @@ class PlantService : public Service {
         inject_r_(node_.reader<msg::FaultInjectionPubSubType>(dds::topic::kInject, dds::profile::kEventReader)),
         injected_w_(node_.writer<msg::InjectionResultPubSubType>(dds::topic::kInjected, dds::profile::kEventWriter)),
         alert_w_(node_.writer<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventWriter)),
-        health_(node_, dds::service::kPlant, p.heartbeat_period_s,
+        health_(node_, dds::service::kPlant, heartbeat_period(p),
                 p.streaming_heartbeat_period_s),
         peers_(node_, lost_after(p), bounds_),
         watchdog_(p.command_miss_limit),

@@ -76,8 +76,8 @@ class RecorderService : public Service {
         diagnosis_r_(node_.reader<msg::FaultDiagnosisPubSubType>(dds::topic::kDiagnosis, dds::profile::kEventReader)),
         alert_r_(node_.reader<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventReader)),
         injected_r_(node_.reader<msg::InjectionResultPubSubType>(dds::topic::kInjected, dds::profile::kEventReader)),
-        health_(node_, dds::service::kRecorder, p.heartbeat_period_s,
-                p.heartbeat_period_s),  // no stream of it is read by its watcher (the supervisor)
+        health_(node_, dds::service::kRecorder, heartbeat_period(p),
+                heartbeat_period(p)),  // no stream of it is read by its watcher (the supervisor)
         peers_(node_, lost_after(p), bounds_),
         rejects_{RejectLog(*log_, dds::topic::kState), RejectLog(*log_, dds::topic::kTruth),
                  RejectLog(*log_, dds::topic::kTorque), RejectLog(*log_, dds::topic::kResidual),

@@ -48,7 +48,7 @@ class SupervisorService : public Service {
         accommodation_w_(node_.writer<msg::AccommodationCommandPubSubType>(dds::topic::kAccommodation, dds::profile::kEventWriter)),
         alert_w_(node_.writer<msg::AlertPubSubType>(dds::topic::kAlert, dds::profile::kEventWriter)),
         status_w_(node_.writer<msg::SupervisorStatusPubSubType>(dds::topic::kStatus, dds::profile::kStreamWriter)),
-        health_(node_, dds::service::kSupervisor, p.heartbeat_period_s,
+        health_(node_, dds::service::kSupervisor, heartbeat_period(p),
                 p.streaming_heartbeat_period_s),
         peers_(node_, timeout_, bounds_),
         state_rejects_(*log_, dds::topic::kState),
