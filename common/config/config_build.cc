@@ -362,10 +362,6 @@ void check_across_fields(Checker& k, const Config& c, int n) {
                     ": the controller would clamp it)");
     }
   }
-  k.require(c.dds().streaming_heartbeat_period_ms() >= c.dds().heartbeat_period_ms(),
-            "dds.streaming_heartbeat_period_ms",
-            "expected at least dds.heartbeat_period_ms (" + str(c.dds().heartbeat_period_ms()) +
-                "), got " + str(c.dds().streaming_heartbeat_period_ms()));
   k.require(c.dds().service_timeout_ms() >= c.dds().heartbeat_period_ms(),
             "dds.service_timeout_ms",
             "expected at least dds.heartbeat_period_ms (" + str(c.dds().heartbeat_period_ms()) +
@@ -611,7 +607,9 @@ SystemParams ConfigBuilder::build() const {
   s.dds_profile_file = c.dds().profile_file();
   s.dds_security_dir = c.dds().security_dir();
   s.heartbeat_period_s = c.dds().heartbeat_period_ms() * 1e-3;
-  s.streaming_heartbeat_period_s = c.dds().streaming_heartbeat_period_ms() * 1e-3;
+  // At or below the heartbeat period it means every beat at that period (README).
+  s.streaming_heartbeat_period_s =
+      std::max(c.dds().streaming_heartbeat_period_ms(), c.dds().heartbeat_period_ms()) * 1e-3;
   s.service_timeout_s = c.dds().service_timeout_ms() * 1e-3;
   s.realtime.fifo = rt.policy() == "fifo";
   s.realtime.priority = rt.priority();

@@ -22,6 +22,9 @@ namespace {
 namespace fdds = eprosima::fastdds::dds;
 using dds::Clock;
 
+// How often the watched services' processes are looked up in the process table.
+constexpr std::chrono::nanoseconds kPidCheckPeriod = std::chrono::milliseconds(5);
+
 const std::vector<std::string> kWatched = {dds::service::kPlant, dds::service::kController,
                                            dds::service::kDetector, dds::service::kIdentifier,
                                            dds::service::kRecorder};
@@ -83,7 +86,9 @@ class SupervisorService : public Service {
       b.rejected(state_rejects_.count() + residual_rejects_.count() + signature_rejects_.count() +
                  ack_rejects_.count() + health_rejects_.count());
       health_.tick(now);
-      return std::min<std::chrono::nanoseconds>(health_.until_due(now), timeout_ / 4);
+      // Woken by every sample in both modes; when none comes (the plant gone), still often enough
+      // for the process-table check's period.
+      return std::min<std::chrono::nanoseconds>({health_.until_due(now), timeout_ / 4, kPidCheckPeriod});
     });
     return 0;
   }
@@ -194,7 +199,7 @@ class SupervisorService : public Service {
     const int64_t last = join_.last();
     const bool running = last >= 0 && last < p_.steps - 1;
     if (running) {
-      const bool check_pids = now - last_pid_check_ >= std::chrono::milliseconds(5);
+      const bool check_pids = now - last_pid_check_ >= kPidCheckPeriod;
       if (check_pids) last_pid_check_ = now;
       watch.watch(kWatched, now, check_pids, events);
       // The state stream's deadline (dds.service_timeout_ms, timed here rather than by a DDS

@@ -310,10 +310,17 @@ TEST(ConfigBounds, TheHeartbeatPeriodsAreOrdered) {
   const SystemParams d = ConfigBuilder().build();
   EXPECT_DOUBLE_EQ(d.heartbeat_period_s, 0.010);
   EXPECT_DOUBLE_EQ(d.streaming_heartbeat_period_s, 0.100);
-  expect_rejected({"dds.streaming_heartbeat_period_ms=5"},
-                  "dds.streaming_heartbeat_period_ms: expected at least dds.heartbeat_period_ms (10), got 5");
-  expect_rejected({"dds.streaming_heartbeat_period_ms=2000"}, "dds.streaming_heartbeat_period_ms");
-  EXPECT_EQ(build_error({"dds.streaming_heartbeat_period_ms=10"}), "");  // every beat at 10 ms
+  // At or below the heartbeat period: every beat at that period.
+  ConfigBuilder b;
+  b.set("dds.streaming_heartbeat_period_ms=5");
+  EXPECT_DOUBLE_EQ(b.build().streaming_heartbeat_period_s, 0.010);
+  // A heartbeat period above the default streaming one is still a valid configuration.
+  ConfigBuilder slow;
+  slow.set("dds.heartbeat_period_ms=200");
+  slow.set("dds.service_timeout_ms=1000");
+  EXPECT_DOUBLE_EQ(slow.build().streaming_heartbeat_period_s, 0.200);
+  expect_rejected({"dds.streaming_heartbeat_period_ms=20000"}, "dds.streaming_heartbeat_period_ms");
+  expect_rejected({"dds.streaming_heartbeat_period_ms=0"}, "dds.streaming_heartbeat_period_ms");
 }
 
 TEST(ConfigBounds, ListsAndRulesAreBounded) {

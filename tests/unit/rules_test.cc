@@ -329,15 +329,19 @@ TEST(PeerWatch, ASampleOfItsStreamIsAPeersSignOfLifeOnlyFromItsParticipant) {
   EXPECT_TRUE(ev.empty());
   EXPECT_EQ(w.peer("detector")->seen, beat_at);
   EXPECT_EQ(w.peer("detector")->alive, t);
-  // Samples from another participant are refused and keep no one alive: lost 50 ms after the
-  // last true sample, since others (here the rogue's writer counts for nothing; the plant) are heard.
-  for (int i = 0; i < 60; ++i) {
+  // Samples from another participant are refused and keep no one alive: lost once more than 50 ms
+  // have passed since the last true sample (the plant is heard meanwhile, so the silence is not one
+  // every service shares).
+  int lost_at = -1;
+  for (int i = 1; i <= 60; ++i) {
     t += 1ms;
     w.begin(t);
     EXPECT_NE(w.heard_from("detector", rogue, t), "");
     ASSERT_EQ(w.beat(beat("plant", 2), dds::ParticipantId{2}, t), "");
     w.watch({"detector"}, t, false, ev);
+    if (lost_at < 0 && !ev.empty()) lost_at = i;
   }
+  EXPECT_EQ(lost_at, 51);
   ASSERT_EQ(ev.size(), 1u);
   EXPECT_EQ(ev[0].name, "detector");
   // A stream sample of a service not seen yet binds nothing and is not refused.
@@ -347,19 +351,26 @@ TEST(PeerWatch, ASampleOfItsStreamIsAPeersSignOfLifeOnlyFromItsParticipant) {
 
 TEST(HeartbeatSchedule, SlowerWhileTheStreamFlowsAndBackToThePeriodOnceItStops) {
   const dds::Clock::time_point t0{std::chrono::seconds(100)};
-  // No stream: every period.
-  EXPECT_EQ(dds::next_heartbeat(t0, {}, 10ms, 100ms), t0 + 10ms);
-  // A sample 1 ms ago, every millisecond: not before the streaming period.
-  dds::Clock::time_point last_sample = t0;
-  for (int i = 1; i <= 95; ++i) {
-    last_sample = t0 + std::chrono::milliseconds(i);
-    EXPECT_EQ(dds::next_heartbeat(t0, last_sample, 10ms, 100ms), std::min(last_sample + 10ms, t0 + 100ms)) << i;
+  // A service's loop, 1 ms a turn, as HealthWriter::tick is driven: it streams a sample every
+  // turn for 300 ms and then stops; the times its heartbeats go.
+  std::vector<int> beats;  // ms after t0
+  dds::Clock::time_point last_beat{}, last_sample{};
+  for (int ms = 0; ms <= 340; ++ms) {
+    const auto now = t0 + std::chrono::milliseconds(ms);
+    if (ms > 0 && ms <= 300) last_sample = now;  // the sample is written before the tick
+    if (now >= dds::next_heartbeat(last_beat, last_sample, 10ms, 100ms)) {
+      beats.push_back(ms);
+      last_beat = now;
+    }
   }
-  EXPECT_EQ(dds::next_heartbeat(t0, t0 + 95ms, 10ms, 100ms), t0 + 100ms);
-  // The stream stopped 30 ms after the last heartbeat: the next one a period after its last sample.
-  EXPECT_EQ(dds::next_heartbeat(t0, t0 + 30ms, 10ms, 100ms), t0 + 40ms);
-  // A streaming period below the period means the period.
+  // The first at once, then every 100 ms while the stream flows, then every 10 ms from a period
+  // after its last sample.
+  EXPECT_EQ(beats, (std::vector<int>{0, 100, 200, 300, 310, 320, 330, 340}));
+  // No stream: every period. A streaming period below the period means the period.
+  EXPECT_EQ(dds::next_heartbeat(t0, {}, 10ms, 100ms), t0 + 10ms);
   EXPECT_EQ(dds::next_heartbeat(t0, t0 + 5ms, 10ms, 1ms), t0 + 10ms);
+  // The stream stopped 30 ms after the last heartbeat: the next one 10 ms after its last sample.
+  EXPECT_EQ(dds::next_heartbeat(t0, t0 + 30ms, 10ms, 100ms), t0 + 40ms);
 }
 
 // --- the estimators' gap and brake rules, the supervisor's losses --------------------------------
