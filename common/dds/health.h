@@ -1,10 +1,11 @@
 // Heartbeats on rfdi/health: every service publishes one every dds.heartbeat_period_ms from its
 // loop (so a stuck loop falls silent too), and anyone can watch them. A service whose watcher
 // reads its per-step stream (the plant's state, the detector's residual and the identifier's
-// signature, read by the supervisor; the supervisor's status, read by the controller in lockstep)
-// beats only every dds.streaming_heartbeat_period_ms while that stream flows: each sample of it is
-// a sign of life to that watcher (PeerWatch::heard_from), and every heartbeat is a wake-up of
-// five processes. A change of state is sent at once. Time is an argument.
+// signature, read by the supervisor) beats only every dds.streaming_heartbeat_period_ms while
+// that stream flows: each sample of it is a sign of life to that watcher (PeerWatch::heard_from),
+// and every heartbeat is a wake-up of five processes. (In lockstep every service beats at that
+// period: heartbeat_period() in services/common/peers.h.) A change of state is sent at once. Time
+// is an argument.
 #pragma once
 
 #include <chrono>

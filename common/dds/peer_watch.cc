@@ -28,12 +28,13 @@ std::string PeerWatch::check_source(const char* owner, const ParticipantId& from
 }
 
 std::string PeerWatch::heard_from(const char* owner, const ParticipantId& from, Clock::time_point now) {
+  std::string why = check_source(owner, from);
   auto it = peers_.find(owner);
-  if (it == peers_.end()) return {};
-  if (it->second.participant != from) return std::string("not from the ") + owner + "'s participant";
-  it->second.alive = std::max(it->second.alive, now);
-  last_heard_ = std::max(last_heard_, now);
-  return {};
+  if (why.empty() && it != peers_.end()) {
+    it->second.alive = std::max(it->second.alive, now);
+    last_heard_ = std::max(last_heard_, now);
+  }
+  return why;
 }
 
 std::string PeerWatch::beat(const msg::Heartbeat& h, const ParticipantId& from, Clock::time_point now) {

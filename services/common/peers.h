@@ -59,7 +59,7 @@ inline double heartbeat_period(const SystemParams& p) {
 // thread anyway, and a poll every millisecond was one wake-up more a step in each of the three;
 // with the watchers pinned below the loop's pair, 20 s runs took 5-8 % less CPU a step this way
 // (README, "CPU per step").
-inline dds::Dispatch estimator_dispatch(const SystemParams& /*p*/) { return dds::Dispatch::receive_thread(); }
+inline dds::Dispatch estimator_dispatch() { return dds::Dispatch::receive_thread(); }
 
 // The profile of a stream reader that feeds a service's step (not the recorder's). Lockstep:
 // stream_reader, reliable, since every step waits for its sample. Realtime:

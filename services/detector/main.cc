@@ -20,7 +20,7 @@ class DetectorService : public Service {
       : p_(p),
         log_(std::move(log)),
         bounds_(wire_bounds(p)),
-        node_("rfdi-detector", p.dds_domain, p.dds_profile_file, estimator_dispatch(p),
+        node_("rfdi-detector", p.dds_domain, p.dds_profile_file, estimator_dispatch(),
               security_of(p, dds::service::kDetector)),
         model_(make_estimator_model(p)),
         detector_(*model_, p.detector),

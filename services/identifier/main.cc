@@ -20,7 +20,7 @@ class IdentifierService : public Service {
       : p_(p),
         log_(std::move(log)),
         bounds_(wire_bounds(p)),
-        node_("rfdi-identifier", p.dds_domain, p.dds_profile_file, estimator_dispatch(p),
+        node_("rfdi-identifier", p.dds_domain, p.dds_profile_file, estimator_dispatch(),
               security_of(p, dds::service::kIdentifier)),
         model_(make_estimator_model(p)),
         stage_(*model_, p.identifier, p.identifier_always_on),

@@ -35,7 +35,7 @@ class SupervisorService : public Service {
       : p_(p),
         log_(std::move(log)),
         bounds_(wire_bounds(p)),
-        node_("rfdi-supervisor", p.dds_domain, p.dds_profile_file, estimator_dispatch(p),
+        node_("rfdi-supervisor", p.dds_domain, p.dds_profile_file, estimator_dispatch(),
               security_of(p, dds::service::kSupervisor)),
         model_(make_estimator_model(p)),
         supervisor_(*model_, p.supervisor),
@@ -126,7 +126,6 @@ class SupervisorService : public Service {
       msg::SupervisorStatus st;
       dds::to_msg(progress, st);
       status_w_->write(&st);
-      if (!realtime_) health_.streamed(Clock::now());  // the controller reads it in lockstep
       if (health_.beat().state() == msg::READY) health_.beat().state(msg::RUNNING);
       if (k == p_.steps - 1) health_.beat().state(msg::FINISHED);
     }
